@@ -1,0 +1,37 @@
+# psm_handover: two commands do everything on a fresh machine.
+#   make demo   runs the main job (the simulated handover) and writes a run folder under runs/
+#   make test   runs the whole test suite
+# Both create the virtual environment .venv with the pinned dependencies first, if it is missing.
+
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMP   := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: demo test venv bench figures clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	@bash scripts/ensure_system_deps.sh
+	@test -x $(PY) || "$$(bash scripts/find_python.sh)" -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements.txt
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m psm_tools.demo $(ARGS)
+
+test: $(STAMP)
+	$(PY) -m pytest $(PYTEST_ARGS)
+
+bench: $(STAMP)
+	$(PY) benchmarks/run_all.py
+
+figures: $(STAMP)
+	$(PY) -m phase_state_machine.figures --out docs/figures
+
+clean:
+	rm -rf $(VENV) build install log .pytest_cache
