@@ -1,0 +1,14 @@
+# The left hand comes out, then mid-reach the person pulls it back and offers the right hand.
+name: switch_left_to_right
+duration: 30.0
+seed: 0
+person:
+  start: {x: 1.1, y: 0.0, yaw: 3.14159}
+timeline:
+  - {t: 0.0, left: 0.0, right: 0.0}
+  - {t: 7.0, left: 0.0}
+  - {t: 8.5, left: 1.0}
+  - {t: 9.5, left: 1.0, right: 0.0}
+  - {t: 11.0, left: 0.0, right: 1.0}
+perception: {rate: 30.0, noise: 0.0, dropouts: []}
+expect: {outcome: right}
