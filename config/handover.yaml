@@ -1,4 +1,7 @@
-# The handover graph (filled in by the PSM node issue).
+# The handover graph, the PSM parameters and the cue -> (bias, greediness) mapping of psm_node.
+# Read by handover_node.psm_runner.load_handover_config (errors name the offending field).
+# States and transitions (left/right are the person's hands). holding <-> offer_* is a pair of
+# opposite edges: the way back lets the robot abort after a completed reach.
 graph:
   states: [home, at_object, holding, offer_left, offer_right]
   transitions:
@@ -8,3 +11,69 @@ graph:
     - [holding, offer_right]
     - [offer_left, home]
     - [offer_right, home]
+    - [offer_left, holding]
+    - [offer_right, holding]
+
+# phase_state_machine.PSMParams keyword arguments. alpha ~ 4/s: a transition takes ~1.2 s.
+psm:
+  alpha: 4.0
+  filter_time_constant: 0.1
+  dt: 0.002
+
+# Speed exponents A (phase_state_machine set_speed), 'from->to' or state name -> exponent.
+speed: {}
+
+# Cue -> input mapping. Names available in the expressions: the cues (readiness, proximity,
+# facing, extension_left, extension_right, contact_left, contact_right, all in [0, 1]) and the
+# gains below (ROS parameters gains.<name> of psm_node, changeable at run time).
+# Syntax: numbers, names, + - *, parentheses, min(...), max(...), clip(x, lo, hi).
+mapping:
+  gains:
+    b_start: 0.02       # home -> at_object -> holding: pick the object up on start
+    b_hesitant: 0.004   # ready, no hand out: small bias to both offers
+    b_reach: 0.3        # a hand out: bias to that side
+    b_release: 0.3      # hand at the TCP while offering: release and retract
+    b_abort: 0.2        # not ready after a completed reach: back to holding
+    b_switch: 0.2       # the other hand out after a completed reach: back to holding
+    g_abort: -2.0       # not ready: reverse and balance (abort, keep the object)
+    g_hesitant: 0.75    # ready, no hand out: reluctant, mixes, invites the person to lead
+    g_decisive: 6.5     # this hand out, the other not
+    g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
+    g_both: 8.0         # both hands out: choose swiftly
+  bias:
+    home->at_object: b_start
+    at_object->holding: b_start
+    holding->offer_left: readiness * (b_hesitant + b_reach * extension_left)
+    holding->offer_right: readiness * (b_hesitant + b_reach * extension_right)
+    offer_left->home: b_release * contact_left
+    offer_right->home: b_release * contact_right
+    offer_left->holding: >-
+      b_abort * (1 - readiness)
+      + b_switch * readiness * extension_right * (1 - extension_left) * (1 - contact_left)
+    offer_right->holding: >-
+      b_abort * (1 - readiness)
+      + b_switch * readiness * extension_left * (1 - extension_right) * (1 - contact_right)
+  greediness:
+    offer_left: >-
+      g_abort * (1 - readiness)
+      + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
+                     + g_decisive * extension_left * (1 - extension_right)
+                     + g_wrong * (1 - extension_left) * extension_right
+                     + g_both * extension_left * extension_right)
+    offer_right: >-
+      g_abort * (1 - readiness)
+      + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
+                     + g_decisive * extension_right * (1 - extension_left)
+                     + g_wrong * (1 - extension_right) * extension_left
+                     + g_both * extension_left * extension_right)
+  default_greediness: 1.0
+  bias_range: [-1.0, 1.0]
+  greediness_range: [-5.0, 20.0]
+
+# Task bookkeeping done by the runner (not the PSM): after max_handovers completed handovers
+# (a release state -> home finished) the start biases are forced to 0 and the robot stays home.
+handover:
+  max_handovers: 1
+  home: home
+  release_states: [offer_left, offer_right]
+  start_transitions: [home->at_object]
