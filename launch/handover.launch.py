@@ -1,0 +1,43 @@
+"""Launch the simulated handover with a full ROS 2 install: `ros2 launch psm_handover handover.launch.py`.
+
+The same executables and parameter files as the plain-Python bringup (`make demo`): the MuJoCo
+bridge (the clock source), the scripted person, the phase-state machine and the controller, all on
+simulated time. Arguments: `scenario` (a file path or a name in config/scenarios), `behaviour`
+(`psm` or `fsm`), `real_time_factor`.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = 'psm_handover'
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Describe the four nodes of the simulated handover."""
+    config = os.path.join(get_package_share_directory(PACKAGE), 'config')
+    sim_time = {'use_sim_time': True}
+    return LaunchDescription([
+        DeclareLaunchArgument('scenario', default_value='switch_left_to_right',
+                              description='Scenario file or name in config/scenarios'),
+        DeclareLaunchArgument('behaviour', default_value='psm',
+                              description='psm (phase-state machine) or fsm (discrete baseline)'),
+        DeclareLaunchArgument('real_time_factor', default_value='1.0',
+                              description='Simulation speed relative to wall-clock time'),
+        Node(package=PACKAGE, executable='sim_bridge', name='sim_bridge', output='screen',
+             parameters=[os.path.join(config, 'sim_bridge.yaml'),
+                         {'real_time_factor': LaunchConfiguration('real_time_factor')}]),
+        Node(package=PACKAGE, executable='human_sim', name='human_sim', output='screen',
+             parameters=[os.path.join(config, 'human_sim.yaml'), sim_time,
+                         {'scenario': LaunchConfiguration('scenario')}]),
+        Node(package=PACKAGE, executable='psm_node', name='psm_node', output='screen',
+             parameters=[os.path.join(config, 'psm_node.yaml'), sim_time,
+                         {'behaviour': LaunchConfiguration('behaviour')}]),
+        Node(package=PACKAGE, executable='handover_controller', name='handover_controller',
+             output='screen',
+             parameters=[os.path.join(config, 'handover_controller.yaml'), sim_time]),
+    ])

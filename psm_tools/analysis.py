@@ -1,0 +1,271 @@
+"""Metrics of one handover run, from time series: outcome, timing, reactions, limits, smoothness.
+
+The same functions serve the lock-step evaluation (`psm_tools.lockstep`) and the analysis of a
+recorded bag (`psm_tools.bag_analysis`), so both report identical figures for identical data.
+All times are simulated seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from handover_node.kinematics import Q_MAX, Q_MIN
+from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V
+
+__all__ = ['CueChange', 'RunLog', 'outcome_from_events', 'handover_time', 'count_reversals',
+           'limit_ratios', 'min_position_margin', 'reaction_latency', 'travel_towards',
+           'path_length', 'jerk_integral', 'cue_changes', 'summarize']
+
+#: Speed (m/s) along the new direction above which the end effector counts as moving that way.
+REACTION_SPEED = 0.05
+
+
+@dataclass
+class CueChange:
+    """A change of what the person indicates, at time `t` (s).
+
+    `kind` is 'left' or 'right' (that hand became the one offered), or 'away' (the person turned
+    or walked away).
+    """
+
+    t: float
+    kind: str
+
+
+@dataclass
+class RunLog:
+    """Time series of one run, sampled at the control ticks.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Tick times (s).
+    q_cmd : ndarray, shape (T, 7)
+        Joint position commands (rad).
+    ee : ndarray, shape (T, 3)
+        End-effector (TCP) position of the measured robot, robot base frame (m).
+    hands : dict of str to ndarray, shape (T, 3)
+        True positions of the person's 'left' and 'right' hands.
+    edge_names : list of str
+        Transition names 'from->to', in the column order of `edge_act` and `edge_phase`.
+    edge_act, edge_phase : ndarray, shape (T, E)
+        Transition activations and phases.
+    state_names : list of str
+        State names, column order of `state_act`.
+    state_act : ndarray, shape (T, n)
+        State activations.
+    events : list of (float, str)
+        Simulator events (time, name), e.g. (12.3, 'handed_over:left').
+    cue_changes : list of CueChange
+        What the person indicated, and when.
+    """
+
+    t: np.ndarray
+    q_cmd: np.ndarray
+    ee: np.ndarray
+    hands: dict
+    edge_names: list
+    edge_act: np.ndarray
+    edge_phase: np.ndarray
+    state_names: list
+    state_act: np.ndarray
+    events: list = field(default_factory=list)
+    cue_changes: list = field(default_factory=list)
+
+
+def outcome_from_events(events: Sequence[tuple], final_holder: Optional[str] = None) -> str:
+    """Return 'left', 'right', 'dropped' or 'none': where the object ended up.
+
+    `final_holder` (the simulator's holder at the end) wins when given; otherwise the last
+    transfer event decides.
+    """
+    if final_holder is not None:
+        return {'left': 'left', 'right': 'right', 'dropped': 'dropped',
+                'free': 'dropped'}.get(final_holder, 'none')
+    outcome = 'none'
+    for _, name in events:
+        if name.startswith('handed_over:'):
+            outcome = name.split(':', 1)[1]
+        elif name == 'dropped':
+            outcome = 'dropped'
+        elif name == 'reset':
+            outcome = 'none'
+    return outcome
+
+
+def handover_time(events: Sequence[tuple]) -> Optional[float]:
+    """Return the simulated time of the first transfer to a hand, or None."""
+    for t, name in events:
+        if name.startswith('handed_over:'):
+            return float(t)
+    return None
+
+
+def count_reversals(edge_act: np.ndarray, edge_phase: np.ndarray, columns: Sequence[int],
+                    on: float = 0.3, off: float = 0.05, back: float = 0.5) -> int:
+    """Count transition episodes that were reversed before completion.
+
+    An episode of a transition starts when its activation exceeds `on` and ends when it falls
+    below `off`; it was reversed if its phase at the end is below `back` (the system went back to
+    the predecessor) instead of near 1 (it reached the successor).
+    """
+    count = 0
+    for c in columns:
+        act, phase = edge_act[:, c], edge_phase[:, c]
+        active = False
+        for a, p in zip(act, phase):
+            if not active and a > on:
+                active = True
+            elif active and a < off:
+                active = False
+                if p < back:
+                    count += 1
+    return count
+
+
+def _derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Velocity, acceleration and jerk by backward differences at a fixed period."""
+    dq = np.diff(q, axis=0) / dt
+    ddq = np.diff(dq, axis=0) / dt
+    dddq = np.diff(ddq, axis=0) / dt
+    return dq, ddq, dddq
+
+
+def limit_ratios(q_cmd: np.ndarray, dt: float) -> dict:
+    """Return the largest |value| / limit over all joints and ticks, per derivative order.
+
+    The command stream is differentiated at its own period `dt`, as a robot consuming it would.
+    """
+    dq, ddq, dddq = _derivatives(np.asarray(q_cmd, dtype=float), dt)
+    out = {}
+    for name, values, limit in (('velocity', dq, FRANKA_V), ('acceleration', ddq, FRANKA_A),
+                                ('jerk', dddq, FRANKA_J)):
+        out[name] = float(np.max(np.abs(values) / limit)) if len(values) else 0.0
+    return out
+
+
+def min_position_margin(q_cmd: np.ndarray) -> float:
+    """Return the smallest distance (rad) of any command to its joint's position limits."""
+    q = np.asarray(q_cmd, dtype=float)
+    return float(min(np.min(q - Q_MIN), np.min(Q_MAX - q)))
+
+
+def _velocity(t: np.ndarray, x: np.ndarray, smooth: float = 0.1) -> np.ndarray:
+    """End-effector velocity by central differences over about `smooth` seconds."""
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    k = max(1, int(round(smooth / dt / 2)))
+    v = np.zeros_like(x)
+    if len(t) > 2 * k:
+        v[k:-k] = (x[2 * k:] - x[:-2 * k]) / (t[2 * k:] - t[:-2 * k])[:, None]
+    return v
+
+
+def _direction(log: RunLog, i: int, change: CueChange) -> np.ndarray:
+    """Unit direction the robot should move in after `change`, from tick `i`."""
+    if change.kind == 'away':
+        d = -np.array([1.0, 0.0, 0.0])  # back towards the robot base, away from the person
+    else:
+        d = log.hands[change.kind][i] - log.ee[i]
+        d[2] = 0.0
+    norm = np.linalg.norm(d)
+    return d / norm if norm > 1e-9 else np.zeros(3)
+
+
+def reaction_latency(log: RunLog, change: CueChange, horizon: float = 5.0,
+                     speed: float = REACTION_SPEED) -> Optional[float]:
+    """Return the time from `change` until the end effector moves the newly indicated way.
+
+    For a hand, "that way" is horizontally towards that hand; for 'away' it is back, away from
+    the person. The end effector counts as moving that way once its velocity along the direction
+    exceeds `speed` (m/s). Returns None when it does not happen within `horizon` seconds.
+    """
+    v = _velocity(log.t, log.ee)
+    start = int(np.searchsorted(log.t, change.t))
+    for i in range(start, len(log.t)):
+        if log.t[i] - change.t > horizon:
+            break
+        if float(v[i] @ _direction(log, start, change)) > speed:
+            return float(log.t[i] - change.t)
+    return None
+
+
+def travel_towards(log: RunLog, change: CueChange, horizon: float = 5.0) -> float:
+    """Return how far (m) the end effector went on towards the person after an 'away' change."""
+    start = int(np.searchsorted(log.t, change.t))
+    stop = int(np.searchsorted(log.t, change.t + horizon))
+    if start >= len(log.t):
+        return 0.0
+    x = log.ee[start:max(stop, start + 1), 0]
+    return float(max(0.0, np.max(x) - x[0]))
+
+
+def path_length(ee: np.ndarray) -> float:
+    """Return the length (m) of the end-effector path."""
+    return float(np.sum(np.linalg.norm(np.diff(ee, axis=0), axis=1))) if len(ee) > 1 else 0.0
+
+
+def jerk_integral(q_cmd: np.ndarray, dt: float) -> float:
+    """Return the integral of the squared joint jerk of the commands, summed over joints."""
+    _, _, dddq = _derivatives(np.asarray(q_cmd, dtype=float), dt)
+    return float(np.sum(dddq ** 2) * dt)
+
+
+def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: np.ndarray,
+                on: float = 0.5) -> list:
+    """Derive cue changes from sampled intents of the person.
+
+    Parameters
+    ----------
+    times : ndarray, shape (T,)
+    left, right : ndarray, shape (T,)
+        Hand extension in [0, 1].
+    ready : ndarray, shape (T,)
+        Whether the person faces the robot and is near (1) or not (0), in [0, 1].
+    on : float
+        Threshold for a hand counting as offered and the person as ready.
+
+    Returns
+    -------
+    list of CueChange
+        A 'left'/'right' change when that hand becomes the only (or newly) offered one while the
+        person is ready; an 'away' change when readiness drops below `on` while a hand was out.
+    """
+    changes = []
+    prev = (False, False, False)
+    for t, el, er, r in zip(times, left, right, ready):
+        state = (el > on, er > on, r > on)
+        if state[2] and state[0] and not (prev[0] and prev[2]) and not state[1]:
+            changes.append(CueChange(float(t), 'left'))
+        elif state[2] and state[1] and not (prev[1] and prev[2]) and not state[0]:
+            changes.append(CueChange(float(t), 'right'))
+        elif prev[2] and not state[2] and (prev[0] or prev[1]):
+            changes.append(CueChange(float(t), 'away'))
+        prev = state
+    return changes
+
+
+def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dict:
+    """Return the evaluation record of one run (the `psm-handover-eval --json` content)."""
+    reach_cols = [i for i, n in enumerate(log.edge_names)
+                  if n.split('->')[0] == 'holding' and n.split('->')[1].startswith('offer_')]
+    reactions = []
+    for change in log.cue_changes:
+        entry = {'t': change.t, 'cue': change.kind,
+                 'latency_s': reaction_latency(log, change)}
+        if change.kind == 'away':
+            entry['travel_towards_person_m'] = travel_towards(log, change)
+        reactions.append(entry)
+    return {
+        'outcome': outcome_from_events(log.events, final_holder),
+        'handover_time_s': handover_time(log.events),
+        'reversals': count_reversals(log.edge_act, log.edge_phase, reach_cols),
+        'limit_ratio': limit_ratios(log.q_cmd, dt),
+        'min_position_margin_rad': min_position_margin(log.q_cmd),
+        'reactions': reactions,
+        'path_length_m': path_length(log.ee),
+        'jerk_integral': jerk_integral(log.q_cmd, dt),
+        'events': [[float(t), n] for t, n in log.events],
+    }

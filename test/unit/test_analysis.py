@@ -1,0 +1,95 @@
+"""Run metrics against hand-computed values on synthetic time series."""
+
+import numpy as np
+import pytest
+
+from psm_tools import analysis as an
+
+
+def _log(t, ee, hands=None, edge_act=None, edge_phase=None, changes=()):
+    n = len(t)
+    hands = hands or {'left': np.tile([0.6, -0.2, 0.4], (n, 1)),
+                      'right': np.tile([0.6, 0.2, 0.4], (n, 1))}
+    edge_act = np.zeros((n, 1)) if edge_act is None else edge_act
+    edge_phase = np.zeros((n, 1)) if edge_phase is None else edge_phase
+    return an.RunLog(t=t, q_cmd=np.zeros((n, 7)) - 1.0, ee=ee, hands=hands,
+                     edge_names=['holding->offer_left'], edge_act=edge_act,
+                     edge_phase=edge_phase, state_names=['holding'],
+                     state_act=np.ones((n, 1)), cue_changes=list(changes))
+
+
+def test_outcome_and_handover_time_from_events():
+    """The last transfer decides; the holder at the end overrides."""
+    events = [(3.0, 'grasped'), (12.5, 'handed_over:left')]
+    assert an.outcome_from_events(events) == 'left'
+    assert an.handover_time(events) == 12.5
+    assert an.outcome_from_events([(3.0, 'grasped'), (9.0, 'dropped')]) == 'dropped'
+    assert an.outcome_from_events([(3.0, 'grasped')]) == 'none'
+    assert an.outcome_from_events(events, final_holder='gripper') == 'none'
+    assert an.handover_time([(3.0, 'grasped')]) is None
+
+
+def test_reversal_counts_only_episodes_that_went_back():
+    """A reach that completes is no reversal; one that falls back to phase 0 is."""
+    up = np.linspace(0, 1, 50)
+    act = np.concatenate([np.sin(np.pi * up), np.sin(np.pi * up)])[:, None]
+    phase = np.concatenate([up, np.concatenate([up[:25], up[:25][::-1]])])[:, None]
+    act[-1] = 0.0
+    assert an.count_reversals(act, phase, [0]) == 1
+    assert an.count_reversals(act[:50], phase[:50], [0]) == 0
+
+
+def test_limit_ratios_of_a_known_ramp():
+    """A constant joint-1 velocity of 1 rad/s is 1/2.175 of its limit; no acceleration."""
+    dt = 0.004
+    q = np.zeros((100, 7)) - 1.0
+    q[:, 0] = np.arange(100) * dt * 1.0
+    r = an.limit_ratios(q, dt)
+    assert r['velocity'] == pytest.approx(1.0 / 2.175, rel=1e-9)
+    assert r['acceleration'] == pytest.approx(0.0, abs=1e-6)
+    assert r['jerk'] == pytest.approx(0.0, abs=1e-3)
+
+
+def test_min_position_margin():
+    """Joint 4 at -0.1 rad is 0.0302 rad from its upper limit -0.0698."""
+    q = np.array([[0.0, 0.0, 0.0, -0.1, 0.0, 1.0, 0.0]])
+    assert an.min_position_margin(q) == pytest.approx(-0.0698 + 0.1, abs=1e-9)
+
+
+def test_reaction_latency_towards_the_new_hand():
+    """The end effector starts moving towards the right hand 0.6 s after the cue."""
+    t = np.arange(0, 4, 0.004)
+    ee = np.tile([0.5, 0.0, 0.3], (len(t), 1))
+    moving = t > 1.6
+    ee[moving, 1] = 0.2 * (t[moving] - 1.6)
+    log = _log(t, ee, changes=[an.CueChange(1.0, 'right')])
+    latency = an.reaction_latency(log, log.cue_changes[0])
+    assert latency == pytest.approx(0.6, abs=0.07)
+    assert an.reaction_latency(log, an.CueChange(1.0, 'left')) is None
+
+
+def test_travel_towards_person_after_turn_away():
+    """After an 'away' cue the arm went 5 cm further forward before withdrawing."""
+    t = np.arange(0, 3, 0.004)
+    x = 0.5 + 0.05 * np.sin(np.pi * np.clip(t - 1.0, 0, 1))
+    ee = np.stack([x, np.zeros_like(t), np.full_like(t, 0.3)], axis=1)
+    log = _log(t, ee)
+    assert an.travel_towards(log, an.CueChange(1.0, 'away')) == pytest.approx(0.05, abs=1e-3)
+
+
+def test_path_length_and_jerk_integral():
+    """A straight 30 cm path; a pure ramp has no jerk."""
+    ee = np.stack([np.linspace(0, 0.3, 31), np.zeros(31), np.zeros(31)], axis=1)
+    assert an.path_length(ee) == pytest.approx(0.3)
+    q = np.outer(np.arange(50) * 0.004, np.ones(7))
+    assert an.jerk_integral(q, 0.004) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_cue_changes_from_intents():
+    """Left out, then right instead, then the person turns away."""
+    times = np.arange(10.0)
+    left = np.array([0, 1, 1, 0, 0, 0, 0, 0, 0, 0], dtype=float)
+    right = np.array([0, 0, 0, 1, 1, 1, 1, 1, 0, 0], dtype=float)
+    ready = np.array([1, 1, 1, 1, 1, 1, 0, 0, 0, 0], dtype=float)
+    kinds = [(c.t, c.kind) for c in an.cue_changes(times, left, right, ready)]
+    assert kinds == [(1.0, 'left'), (3.0, 'right'), (6.0, 'away')]
