@@ -1,5 +1,5 @@
 """
-Node subprocesses for tests and the bringup: start, wait for readiness, stop cleanly, collect output.
+Node subprocesses for tests and the bringup: start, wait until ready, stop cleanly, keep output.
 
 A `NodeProcess` runs one command (usually ``python -m package.module --ros-args ...``) in its own
 process group with the caller's environment plus overrides, merges stdout and stderr into one

@@ -26,7 +26,7 @@ import yaml
 __all__ = [
     'OUTCOMES', 'PersonStart', 'Keyframe', 'Perception', 'Scenario', 'PersonState',
     'load_scenario', 'scenario_from_dict', 'person_state', 'person_poses', 'hand_position',
-    'yaw_to_quat_xyzw', 'in_dropout', 'perceive', 'TORSO_HEIGHT',
+    'yaw_to_quat_xyzw', 'in_dropout', 'perceive', 'PersonPlayer', 'TORSO_HEIGHT',
 ]
 
 OUTCOMES = ('left', 'right', 'none', 'dropped')
@@ -444,3 +444,48 @@ def perceive(scenario: Scenario, t: float, rng: np.random.Generator
         noise = rng.normal(0.0, sigma, size=(3, 3))
         torso, left, right = torso + noise[0], left + noise[1], right + noise[2]
     return torso, quat, left, right
+
+
+class PersonPlayer:
+    """
+    Plays a scenario against a clock: timeline time = clock time since the first sample.
+
+    A clock that jumps backwards (a bag played in a loop, a simulator reset) restarts the
+    timeline and the noise generator.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to play.
+    seed : int, optional
+        Noise seed; defaults to ``scenario.seed``.
+
+    """
+
+    def __init__(self, scenario: Scenario, seed: Optional[int] = None) -> None:
+        """Create a player that starts at the first call of `sample`."""
+        self.scenario = scenario
+        self.seed = scenario.seed if seed is None else int(seed)
+        self.start_ns: Optional[int] = None
+        self.rng = np.random.default_rng(self.seed)
+        self.restarts = 0
+
+    def timeline_time(self, now_ns: int) -> float:
+        """Return the timeline time (s) at clock time now_ns, starting the timeline if needed."""
+        if self.start_ns is None or now_ns < self.start_ns:
+            if self.start_ns is not None:
+                self.restarts += 1
+                self.rng = np.random.default_rng(self.seed)
+            self.start_ns = int(now_ns)
+        return (now_ns - self.start_ns) * 1e-9
+
+    def finished(self, now_ns: int) -> bool:
+        """Return True once the timeline time has passed the scenario duration."""
+        return self.start_ns is not None and \
+            (now_ns - self.start_ns) * 1e-9 > self.scenario.duration
+
+    def sample(self, now_ns: int
+               ) -> tuple[float, Optional[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]]:
+        """Return ``(t, poses)``: timeline time and `perceive` at that time (None if silent)."""
+        t = self.timeline_time(now_ns)
+        return t, perceive(self.scenario, t, self.rng)
