@@ -1,0 +1,63 @@
+# Motion of the handover controller (handover_node.motion_config.MotionConfig).
+# Positions are TCP positions (m) in panda_link0, gripper pointing down; 'joints' poses are in rad.
+motion:
+  command_rate: 250.0            # Hz, the limit filter's tick rate
+  key_poses:
+    home: {joints: [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]}   # the simulator's keyframe
+    pre_grasp: {position: [0.50, 0.00, 0.125]}     # 10 cm above the object centre
+    at_object: {position: [0.50, 0.00, 0.025]}     # TCP at the object centre
+    lifted: {position: [0.50, 0.00, 0.125]}
+    holding: {position: [0.40, 0.00, 0.30]}
+    offer_left: {position: [0.60, -0.20, 0.45]}    # person's left hand (0.60, -0.20, 0.40) + 5 cm
+    offer_right: {position: [0.60, 0.20, 0.45]}
+  states:
+    home: {pose: home, gripper: open}
+    at_object: {pose: at_object, gripper: open}
+    holding: {pose: holding, gripper: closed}
+    offer_left: {pose: offer_left, gripper: closed, hand: left}
+    offer_right: {pose: offer_right, gripper: closed, hand: right}
+  # vias: [key pose, phase] passed through in order; gripper: [from, to, phase start, phase end]
+  transitions:
+    home->at_object: {vias: [[pre_grasp, 0.7]], gripper: [open, open, 0.0, 1.0]}
+    at_object->holding: {vias: [[at_object, 0.3], [lifted, 0.6]],
+                         gripper: [open, closed, 0.0, 0.3]}
+    holding->offer_left: {gripper: [closed, closed, 0.0, 1.0]}
+    holding->offer_right: {gripper: [closed, closed, 0.0, 1.0]}
+    offer_left->home: {vias: [[offer_left, 0.2]], gripper: [closed, open, 0.0, 0.2]}
+    offer_right->home: {vias: [[offer_right, 0.2]], gripper: [closed, open, 0.0, 0.2]}
+    offer_left->holding: {gripper: [closed, closed, 0.0, 1.0]}
+    offer_right->holding: {gripper: [closed, closed, 0.0, 1.0]}
+  demos:
+    n_demos: 20
+    n_samples: 101
+    seed: 0
+    pos_std: 0.01        # m, variation of every task-space key pose
+    offer_std: 0.06      # m, variation of the offer poses (spans where hands can be)
+    joint_std: 0.01      # rad, variation of joint-space key poses
+    phase_std: 0.03      # variation of the via-point phases
+  promp:
+    n_basis: 15
+    ridge: 1.0e-6
+    cov_reg: 1.0e-5      # rad², added to the weight covariance diagonal
+  mixer:
+    method: regularised  # regularised (Σ_k / λ_k) or product (plain product of active components)
+    min_std: 0.01        # rad, floor added to every component's std
+    goal_std: 0.05       # rad, std of the static state goals
+  hand:
+    tcp_offset: 0.05     # m above the hand
+    min_move: 0.005      # m, re-IK only when the hand moved more than this
+    min_interval: 0.02   # s, at most one re-IK per this time
+    via_std: 0.001       # rad, std of the offer conditioning at phase 1
+  gripper:
+    open: 0.04           # m per finger
+    closed: 0.0
+    rate: 0.1            # m/s per finger
+  limits:
+    position_margin: 0.05   # rad inside Franka's limits
+    velocity_scale: 0.9
+    acceleration_scale: 0.9
+    jerk_scale: 0.9
+    target_margin: 0.01     # rad, targets are clipped this much further inside
+    kp: 6.0                 # 1/s, position loop gain
+    kv: 30.0                # 1/s, velocity loop gain
+    velocity_feedforward: 1.0

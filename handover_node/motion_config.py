@@ -1,0 +1,312 @@
+"""Frozen, validated configuration of the motion layer (``config/motion.yaml``, key ``motion``)."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pathlib
+from typing import Any
+
+import numpy as np
+import yaml
+
+__all__ = ['KeyPose', 'GripperProfile', 'StateSpec', 'TransitionSpec', 'DemoConfig',
+           'ProMPConfig', 'MixerConfig', 'HandConfig', 'GripperConfig', 'LimitConfig',
+           'MotionConfig', 'default_config_path']
+
+
+def _positive(name: str, value: float) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
+
+
+def _unit(name: str, value: float) -> None:
+    if not (0.0 <= value <= 1.0):
+        raise ValueError(f'{name} must be in [0, 1], got {value!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class KeyPose:
+    """A key pose: a TCP position (m, gripper pointing down) or a joint vector (rad)."""
+
+    name: str
+    position: tuple[float, ...] | None = None
+    joints: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        """Validate: exactly one of position (3,) and joints (7,)."""
+        if (self.position is None) == (self.joints is None):
+            raise ValueError(f'key_poses.{self.name}: give exactly one of position, joints')
+        if self.position is not None and len(self.position) != 3:
+            raise ValueError(f'key_poses.{self.name}.position must have 3 values')
+        if self.joints is not None and len(self.joints) != 7:
+            raise ValueError(f'key_poses.{self.name}.joints must have 7 values')
+
+
+@dataclasses.dataclass(frozen=True)
+class GripperProfile:
+    """Finger opening moving from ``start`` to ``end`` (m) with a smoothstep over [z0, z1]."""
+
+    start: float
+    end: float
+    z0: float = 0.0
+    z1: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Validate the phase window."""
+        if not (0.0 <= self.z0 < self.z1 <= 1.0):
+            raise ValueError(f'gripper phase window must satisfy 0 <= z0 < z1 <= 1, got '
+                             f'{self.z0}, {self.z1}')
+
+    def value(self, z: float) -> float:
+        """Opening (m) at phase z."""
+        s = min(max((z - self.z0) / (self.z1 - self.z0), 0.0), 1.0)
+        s = s * s * (3.0 - 2.0 * s)
+        return self.start + (self.end - self.start) * s
+
+
+@dataclasses.dataclass(frozen=True)
+class StateSpec:
+    """A state goal: key pose name, gripper opening (m), optional tracked hand."""
+
+    name: str
+    pose: str
+    gripper: float
+    hand: str | None = None
+
+    def __post_init__(self) -> None:
+        """Validate the hand side."""
+        if self.hand not in (None, 'left', 'right'):
+            raise ValueError(f'states.{self.name}.hand must be left, right or absent, '
+                             f'got {self.hand!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class TransitionSpec:
+    """A transition primitive: vias ``(pose, phase)`` between its end states and a gripper."""
+
+    source: str
+    target: str
+    vias: tuple[tuple[str, float], ...]
+    gripper: GripperProfile
+
+    def __post_init__(self) -> None:
+        """Validate the via phases (strictly increasing inside (0, 1))."""
+        ph = [p for _, p in self.vias]
+        if any(not (0.0 < p < 1.0) for p in ph) or any(b <= a for a, b in zip(ph, ph[1:])):
+            raise ValueError(f'transitions.{self.name}.vias phases must increase inside (0, 1),'
+                             f' got {ph}')
+
+    @property
+    def name(self) -> str:
+        """``'source->target'``."""
+        return f'{self.source}->{self.target}'
+
+
+@dataclasses.dataclass(frozen=True)
+class DemoConfig:
+    """Demonstration generation: count, samples, seed and variation."""
+
+    n_demos: int = 20
+    n_samples: int = 101
+    seed: int = 0
+    pos_std: float = 0.01
+    offer_std: float = 0.06
+    joint_std: float = 0.01
+    phase_std: float = 0.03
+
+    def __post_init__(self) -> None:
+        """Validate counts and spreads."""
+        if self.n_demos < 2:
+            raise ValueError(f'demos.n_demos must be >= 2, got {self.n_demos}')
+        if self.n_samples < 20:
+            raise ValueError(f'demos.n_samples must be >= 20, got {self.n_samples}')
+        for f in ('pos_std', 'offer_std', 'joint_std', 'phase_std'):
+            if not getattr(self, f) >= 0:
+                raise ValueError(f'demos.{f} must be >= 0, got {getattr(self, f)!r}')
+
+
+@dataclasses.dataclass(frozen=True)
+class ProMPConfig:
+    """ProMP basis and regularisation."""
+
+    n_basis: int = 15
+    ridge: float = 1e-6
+    cov_reg: float = 1e-5
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if self.n_basis < 3:
+            raise ValueError(f'promp.n_basis must be >= 3, got {self.n_basis}')
+        _positive('promp.ridge', self.ridge)
+        _positive('promp.cov_reg', self.cov_reg)
+
+
+@dataclasses.dataclass(frozen=True)
+class MixerConfig:
+    """Mixer: method, covariance floor and state-goal spread."""
+
+    method: str = 'regularised'
+    min_std: float = 0.01
+    goal_std: float = 0.05
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if self.method not in ('regularised', 'product'):
+            raise ValueError(f"mixer.method must be 'regularised' or 'product', "
+                             f'got {self.method!r}')
+        _positive('mixer.min_std', self.min_std)
+        _positive('mixer.goal_std', self.goal_std)
+
+
+@dataclasses.dataclass(frozen=True)
+class HandConfig:
+    """Handover location: TCP offset above the hand, re-IK thresholds, conditioning spread."""
+
+    tcp_offset: float = 0.05
+    min_move: float = 0.005
+    min_interval: float = 0.02
+    via_std: float = 0.001
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if not (0 <= self.tcp_offset < 0.5):
+            raise ValueError(f'hand.tcp_offset must be in [0, 0.5) m, got {self.tcp_offset}')
+        if not (self.min_move >= 0 and self.min_interval >= 0):
+            raise ValueError('hand.min_move and hand.min_interval must be >= 0')
+        _positive('hand.via_std', self.via_std)
+
+
+@dataclasses.dataclass(frozen=True)
+class GripperConfig:
+    """Finger opening (m per finger) for open/closed and the rate limit (m/s)."""
+
+    open: float = 0.04
+    closed: float = 0.0
+    rate: float = 0.1
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        for f in ('open', 'closed'):
+            if not (0.0 <= getattr(self, f) <= 0.04):
+                raise ValueError(f'gripper.{f} must be in [0, 0.04] m, got {getattr(self, f)}')
+        _positive('gripper.rate', self.rate)
+
+
+@dataclasses.dataclass(frozen=True)
+class LimitConfig:
+    """Margins on Franka's limits and the tracker gains of the limit filter."""
+
+    position_margin: float = 0.05
+    velocity_scale: float = 0.9
+    acceleration_scale: float = 0.9
+    jerk_scale: float = 0.9
+    target_margin: float = 0.01
+    kp: float = 6.0
+    kv: float = 30.0
+    velocity_feedforward: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if not (0.0 <= self.position_margin < 0.5):
+            raise ValueError(f'limits.position_margin must be in [0, 0.5) rad, got '
+                             f'{self.position_margin}')
+        for f in ('velocity_scale', 'acceleration_scale', 'jerk_scale'):
+            v = getattr(self, f)
+            if not (0.0 < v <= 1.0):
+                raise ValueError(f'limits.{f} must be in (0, 1], got {v}')
+        if not (0.0 <= self.target_margin < 0.5):
+            raise ValueError(f'limits.target_margin must be in [0, 0.5), got '
+                             f'{self.target_margin}')
+        _positive('limits.kp', self.kp)
+        _positive('limits.kv', self.kv)
+        _unit('limits.velocity_feedforward', self.velocity_feedforward)
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionConfig:
+    """The whole motion configuration."""
+
+    key_poses: dict[str, KeyPose]
+    states: dict[str, StateSpec]
+    transitions: dict[str, TransitionSpec]
+    command_rate: float = 250.0
+    demos: DemoConfig = DemoConfig()
+    promp: ProMPConfig = ProMPConfig()
+    mixer: MixerConfig = MixerConfig()
+    hand: HandConfig = HandConfig()
+    gripper: GripperConfig = GripperConfig()
+    limits: LimitConfig = LimitConfig()
+
+    def __post_init__(self) -> None:
+        """Validate the cross references (poses of states and vias, end states of transitions)."""
+        _positive('command_rate', self.command_rate)
+        for s in self.states.values():
+            if s.pose not in self.key_poses:
+                raise ValueError(f'states.{s.name}.pose: unknown key pose {s.pose!r}')
+        for t in self.transitions.values():
+            for end in (t.source, t.target):
+                if end not in self.states:
+                    raise ValueError(f'transitions.{t.name}: unknown state {end!r}')
+            for pose, _ in t.vias:
+                if pose not in self.key_poses:
+                    raise ValueError(f'transitions.{t.name}.vias: unknown key pose {pose!r}')
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> 'MotionConfig':
+        """Build from the ``motion:`` mapping of ``config/motion.yaml``."""
+        d = dict(d)
+        grip = GripperConfig(**d.get('gripper', {}))
+        named = {'open': grip.open, 'closed': grip.closed}
+
+        def opening(v: Any, where: str) -> float:
+            if isinstance(v, str):
+                if v not in named:
+                    raise ValueError(f'{where}: gripper must be open, closed or metres, got {v!r}')
+                return named[v]
+            return float(v)
+
+        poses = {}
+        for k, v in d.get('key_poses', {}).items():
+            poses[k] = KeyPose(k, tuple(v['position']) if 'position' in v else None,
+                               tuple(v['joints']) if 'joints' in v else None)
+        states = {k: StateSpec(k, v['pose'], opening(v.get('gripper', 'open'), f'states.{k}'),
+                               v.get('hand')) for k, v in d.get('states', {}).items()}
+        trans = {}
+        for k, v in d.get('transitions', {}).items():
+            if '->' not in k:
+                raise ValueError(f"transitions: key {k!r} must be 'from->to'")
+            src, dst = k.split('->', 1)
+            g = v.get('gripper', ['open', 'open', 0.0, 1.0])
+            prof = GripperProfile(opening(g[0], k), opening(g[1], k), float(g[2]), float(g[3]))
+            vias = tuple((str(p), float(z)) for p, z in v.get('vias', []))
+            trans[k] = TransitionSpec(src, dst, vias, prof)
+        return cls(key_poses=poses, states=states, transitions=trans,
+                   command_rate=float(d.get('command_rate', 250.0)),
+                   demos=DemoConfig(**d.get('demos', {})),
+                   promp=ProMPConfig(**d.get('promp', {})),
+                   mixer=MixerConfig(**d.get('mixer', {})),
+                   hand=HandConfig(**d.get('hand', {})), gripper=grip,
+                   limits=LimitConfig(**d.get('limits', {})))
+
+    @classmethod
+    def from_yaml(cls, path: str | pathlib.Path | None = None) -> 'MotionConfig':
+        """Load ``config/motion.yaml`` (default: the package's own)."""
+        p = pathlib.Path(path) if path is not None else default_config_path()
+        with open(p, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+        if not isinstance(doc, dict) or 'motion' not in doc:
+            raise ValueError(f'{p}: expected a top-level "motion:" mapping')
+        return cls.from_dict(doc['motion'])
+
+
+def default_config_path() -> pathlib.Path:
+    """Return the path of ``motion.yaml``: the source tree's, else the installed share's."""
+    here = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'motion.yaml'
+    if here.is_file():
+        return here
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        cand = pathlib.Path(prefix) / 'share' / 'psm_handover' / 'config' / 'motion.yaml'
+        if prefix and cand.is_file():
+            return cand
+    raise FileNotFoundError('motion.yaml not found (source tree or AMENT_PREFIX_PATH share)')

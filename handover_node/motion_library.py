@@ -1,0 +1,76 @@
+"""The learned motion library: state goals (joint vectors) and one ProMP per transition."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+from handover_node.demos import demonstrate, solve_key_poses
+from handover_node.kinematics import PandaKinematics
+from handover_node.motion_config import MotionConfig
+from handover_node.promp import ProMP
+
+__all__ = ['MotionLibrary']
+
+
+@dataclasses.dataclass
+class MotionLibrary:
+    """Key-pose joint solutions, state goals and the transition ProMPs of a motion config.
+
+    Attributes
+    ----------
+    key_joints : dict of str to ndarray, shape (7,)
+        IK solution of every key pose (rad).
+    state_goals : dict of str to ndarray, shape (7,)
+        Default joint goal of every state (the key pose of the state).
+    primitives : dict of str to ProMP
+        ``'from->to'`` → ProMP over the 7 arm joints.
+    """
+
+    config: MotionConfig
+    key_joints: dict[str, np.ndarray]
+    state_goals: dict[str, np.ndarray]
+    primitives: dict[str, ProMP]
+
+    @classmethod
+    def learn(cls, config: MotionConfig, kin: PandaKinematics | None = None) -> 'MotionLibrary':
+        """Generate the demonstrations (seeded) and learn every transition's ProMP."""
+        kin = kin if kin is not None else PandaKinematics(config.limits.position_margin)
+        key = solve_key_poses(config, kin)
+        rng = np.random.default_rng(config.demos.seed)
+        prims = {}
+        pc = config.promp
+        for name, spec in config.transitions.items():
+            z, demos = demonstrate(spec, config, kin, key, rng)
+            prims[name] = ProMP.learn(z, demos, n_basis=pc.n_basis, ridge=pc.ridge,
+                                      cov_reg=pc.cov_reg)
+        goals = {s.name: key[s.pose].copy() for s in config.states.values()}
+        return cls(config, key, goals, prims)
+
+    def save(self, directory: str | pathlib.Path) -> None:
+        """Write ``<from>__<to>.npz`` per primitive and ``key_joints.npz``."""
+        d = pathlib.Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        for name, p in self.primitives.items():
+            p.save(d / (name.replace('->', '__') + '.npz'))
+        np.savez(d / 'key_joints.npz', **self.key_joints)
+
+    @classmethod
+    def load(cls, config: MotionConfig, directory: str | pathlib.Path) -> 'MotionLibrary':
+        """Read what :meth:`save` wrote; every transition of the config must be present."""
+        d = pathlib.Path(directory)
+        with np.load(d / 'key_joints.npz') as f:
+            key = {k: f[k].copy() for k in f.files}
+        prims = {}
+        for name in config.transitions:
+            path = d / (name.replace('->', '__') + '.npz')
+            if not path.is_file():
+                raise ValueError(f'no ProMP for transition {name!r} in {d}')
+            prims[name] = ProMP.load(path)
+        missing = [s.pose for s in config.states.values() if s.pose not in key]
+        if missing:
+            raise ValueError(f'key_joints.npz in {d} lacks key poses {missing}')
+        goals = {s.name: key[s.pose].copy() for s in config.states.values()}
+        return cls(config, key, goals, prims)

@@ -1,0 +1,185 @@
+"""Probabilistic movement primitives over a phase z in [0, 1] (Paraschos et al., NIPS 2013).
+
+A ProMP represents a distribution over trajectories ``y(z) = Ψ(z)ᵀ w`` of ``n_dof`` joints with
+``w ~ N(μ_w, Σ_w)``; ``Ψ`` are normalised Gaussian basis functions of the phase. The velocity is
+``ẏ = dΨ/dz · ż · w``. Weights are ordered joint-major: ``w[d * n_basis + b]``.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+__all__ = ['ProMP', 'basis', 'basis_derivative']
+
+
+def _centres(n_basis: int) -> np.ndarray:
+    return np.linspace(0.0, 1.0, n_basis)
+
+
+def _raw(z: np.ndarray, n_basis: int, width: float) -> tuple[np.ndarray, np.ndarray]:
+    c = _centres(n_basis)
+    diff = np.asarray(z, dtype=float)[..., None] - c
+    b = np.exp(-0.5 * diff ** 2 / width)
+    db = -diff / width * b
+    return b, db
+
+
+def basis(z: np.ndarray | float, n_basis: int, width: float) -> np.ndarray:
+    """Normalised Gaussian basis ``ψ_b(z) = b_b(z) / Σ b(z)``, shape ``z.shape + (n_basis,)``."""
+    b, _ = _raw(z, n_basis, width)
+    return b / b.sum(axis=-1, keepdims=True)
+
+
+def basis_derivative(z: np.ndarray | float, n_basis: int, width: float) -> np.ndarray:
+    """Derivative ``dψ/dz`` of the normalised basis, shape ``z.shape + (n_basis,)``."""
+    b, db = _raw(z, n_basis, width)
+    s = b.sum(axis=-1, keepdims=True)
+    ds = db.sum(axis=-1, keepdims=True)
+    return (db * s - b * ds) / s ** 2
+
+
+class ProMP:
+    """A Gaussian over basis weights for ``n_dof`` joints.
+
+    Parameters
+    ----------
+    mean_w : ndarray, shape (n_dof * n_basis,)
+    cov_w : ndarray, shape (n_dof * n_basis, n_dof * n_basis)
+    n_dof, n_basis : int
+    width : float
+        Basis variance ``h`` in phase units² (``b = exp(-(z - c)² / 2h)``).
+    """
+
+    def __init__(self, mean_w: np.ndarray, cov_w: np.ndarray, n_dof: int, n_basis: int,
+                 width: float) -> None:
+        if n_dof < 1 or n_basis < 2:
+            raise ValueError(f'need n_dof >= 1 and n_basis >= 2, got {n_dof}, {n_basis}')
+        if not width > 0:
+            raise ValueError(f'width must be > 0, got {width!r}')
+        k = n_dof * n_basis
+        mean_w = np.asarray(mean_w, dtype=float).reshape(-1)
+        cov_w = np.asarray(cov_w, dtype=float)
+        if mean_w.shape != (k,) or cov_w.shape != (k, k):
+            raise ValueError(f'mean_w must be ({k},) and cov_w ({k}, {k}); got '
+                             f'{mean_w.shape}, {cov_w.shape}')
+        if not (np.all(np.isfinite(mean_w)) and np.all(np.isfinite(cov_w))):
+            raise ValueError('mean_w and cov_w must be finite')
+        self.n_dof, self.n_basis, self.width = int(n_dof), int(n_basis), float(width)
+        self.mean_w = mean_w
+        self.cov_w = 0.5 * (cov_w + cov_w.T)
+        self._mean_mat = self.mean_w.reshape(n_dof, n_basis)             # (d, b)
+        self._cov4 = self.cov_w.reshape(n_dof, n_basis, n_dof, n_basis)  # (d, b, e, c)
+
+    # ------------------------------------------------------------------ learning
+    @classmethod
+    def learn(cls, phases: np.ndarray, demos: list[np.ndarray], n_basis: int = 15,
+              width: float | None = None, ridge: float = 1e-6,
+              cov_reg: float = 1e-6) -> 'ProMP':
+        """Learn from demonstrations by ridge regression per demo, then a Gaussian over weights.
+
+        Parameters
+        ----------
+        phases : ndarray, shape (T,)
+            Phase samples in [0, 1] (shared by all demos).
+        demos : list of ndarray, shape (T, n_dof)
+            At least 2 demonstrations.
+        ridge : float
+            Ridge term of the per-demo weight regression.
+        cov_reg : float
+            Added to the diagonal of the weight covariance (rad²), keeps it positive definite.
+        """
+        z = np.asarray(phases, dtype=float).reshape(-1)
+        if len(demos) < 2:
+            raise ValueError(f'demos: need at least 2 demonstrations, got {len(demos)}')
+        if z.size < n_basis or np.any(z < 0) or np.any(z > 1):
+            raise ValueError('phases must be >= n_basis samples in [0, 1]')
+        if width is None:
+            width = (1.0 / (n_basis - 1)) ** 2
+        ys = [np.asarray(d, dtype=float) for d in demos]
+        n_dof = ys[0].shape[1]
+        for y in ys:
+            if y.shape != (z.size, n_dof) or not np.all(np.isfinite(y)):
+                raise ValueError(f'demos: each must be a finite ({z.size}, {n_dof}) array')
+        psi = basis(z, n_basis, width)                                   # (T, b)
+        gram = psi.T @ psi + ridge * np.eye(n_basis)
+        ws = np.stack([np.linalg.solve(gram, psi.T @ y).T.reshape(-1) for y in ys])
+        mean_w = ws.mean(axis=0)
+        cov_w = np.cov(ws, rowvar=False) + cov_reg * np.eye(ws.shape[1])
+        return cls(mean_w, cov_w, n_dof, n_basis, width)
+
+    # ------------------------------------------------------------------ evaluation
+    def mean(self, z: float) -> np.ndarray:
+        """Mean position (n_dof,) at phase z."""
+        return self._mean_mat @ basis(_clip01(z), self.n_basis, self.width)
+
+    def cov(self, z: float) -> np.ndarray:
+        """Position covariance (n_dof, n_dof) at phase z."""
+        psi = basis(_clip01(z), self.n_basis, self.width)
+        return np.einsum('b,dbec,c->de', psi, self._cov4, psi)
+
+    def mean_cov(self, z: float) -> tuple[np.ndarray, np.ndarray]:
+        """Mean (n_dof,) and covariance (n_dof, n_dof) of the position at phase z."""
+        psi = basis(_clip01(z), self.n_basis, self.width)
+        return self._mean_mat @ psi, np.einsum('b,dbec,c->de', psi, self._cov4, psi)
+
+    def velocity(self, z: float, zdot: float) -> np.ndarray:
+        """Mean velocity ``dΨ/dz · ż · μ_w`` (n_dof,) at phase z and phase velocity ż (1/s)."""
+        return self._mean_mat @ basis_derivative(_clip01(z), self.n_basis, self.width) * zdot
+
+    def state_distribution(self, z: float, zdot: float) -> tuple[np.ndarray, np.ndarray]:
+        """Mean (2 n_dof,) and covariance (2 n_dof, 2 n_dof) of ``(q, q̇)`` at (z, ż)."""
+        h = self.observation_matrix(z, zdot, with_velocity=True)
+        return h @ self.mean_w, h @ self.cov_w @ h.T
+
+    def observation_matrix(self, z: float, zdot: float = 0.0,
+                           with_velocity: bool = False) -> np.ndarray:
+        """Block matrix H with ``y = H w``: (n_dof, K) or (2 n_dof, K) with velocities."""
+        z = _clip01(z)
+        psi = basis(z, self.n_basis, self.width)
+        eye = np.eye(self.n_dof)
+        h = np.kron(eye, psi[None, :])
+        if with_velocity:
+            dpsi = basis_derivative(z, self.n_basis, self.width) * zdot
+            h = np.vstack([h, np.kron(eye, dpsi[None, :])])
+        return h
+
+    # ------------------------------------------------------------------ conditioning
+    def condition(self, z: float, y: np.ndarray, cov_y: np.ndarray | float) -> 'ProMP':
+        """Return a new ProMP conditioned on the position ``y ~ N(y*, Σ*)`` at phase z.
+
+        ``K = Σ_w Hᵀ (Σ* + H Σ_w Hᵀ)⁻¹``, ``μ_w' = μ_w + K (y* − H μ_w)``,
+        ``Σ_w' = Σ_w − K H Σ_w``.
+        """
+        y = np.asarray(y, dtype=float).reshape(-1)
+        if y.shape != (self.n_dof,) or not np.all(np.isfinite(y)):
+            raise ValueError(f'y must be a finite ({self.n_dof},) vector')
+        s_y = np.asarray(cov_y, dtype=float)
+        if s_y.ndim == 0:
+            s_y = float(s_y) * np.eye(self.n_dof)
+        if s_y.shape != (self.n_dof, self.n_dof) or not np.all(np.isfinite(s_y)):
+            raise ValueError(f'cov_y must be a scalar or ({self.n_dof}, {self.n_dof})')
+        h = self.observation_matrix(z)
+        sh = self.cov_w @ h.T
+        gain = np.linalg.solve(s_y + h @ sh, sh.T).T
+        mean_w = self.mean_w + gain @ (y - h @ self.mean_w)
+        cov_w = self.cov_w - gain @ sh.T
+        return ProMP(mean_w, cov_w, self.n_dof, self.n_basis, self.width)
+
+    # ------------------------------------------------------------------ I/O
+    def save(self, path: str | pathlib.Path) -> None:
+        """Save to an ``.npz`` file."""
+        np.savez(path, mean_w=self.mean_w, cov_w=self.cov_w, n_dof=self.n_dof,
+                 n_basis=self.n_basis, width=self.width)
+
+    @classmethod
+    def load(cls, path: str | pathlib.Path) -> 'ProMP':
+        """Load from an ``.npz`` file written by :meth:`save`."""
+        with np.load(path) as f:
+            return cls(f['mean_w'], f['cov_w'], int(f['n_dof']), int(f['n_basis']),
+                       float(f['width']))
+
+
+def _clip01(z: float) -> float:
+    return min(max(float(z), 0.0), 1.0)
