@@ -1,0 +1,90 @@
+"""Activations Λ, phases Φ and phase velocities dΦ/dt of a phase-state machine (pure functions).
+
+Seed paper (Deimel), Eqs. for Λ and Φ, read as in ``psm-math.md``::
+
+    Λ[j, i] = clip(16 |x_i||x_j| ‖x‖₂² / ((|x_i| + |x_j|)⁴ + ‖x‖₁⁴), 0, 1) · T[j, i]
+    Λ[i, i] = (x_i² / ‖x‖₂²) · max(0, 1 − Σ_transitions Λ)
+    Φ[j, i] = |x_j| / (|x_i| + |x_j| + tiny)
+
+Per-edge functions take the edge index arrays ``src``/``dst`` (and the edge signs of
+bidirectional pairs: a signed edge is active only where ``sign · x_i · x_j >= 0``). ΣΛ is 1
+while at most one transition is active; two competing transitions can sum to more than 1
+(about 0.55 each): use :func:`normalized` before using Λ as mixing weights.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+
+__all__ = ['edge_activations', 'state_activations', 'edge_phases', 'edge_phase_velocities',
+           'to_matrix', 'normalized', 'TINY']
+
+TINY = 1e-12
+
+
+def edge_activations(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
+                     signs: Optional[np.ndarray] = None) -> np.ndarray:
+    """Return the transition activations Λ per edge, shape (n_edges,), values in [0, 1]."""
+    ax = np.abs(x)
+    n2 = float(np.dot(x, x))
+    n1 = float(ax.sum())
+    ai = ax[src]
+    aj = ax[dst]
+    s = ai + aj
+    s *= s
+    s *= s
+    den = s + n1 ** 4 + TINY
+    lam = ai * aj
+    lam *= 16.0 * n2
+    lam /= den
+    np.clip(lam, 0.0, 1.0, out=lam)
+    if signs is not None and signs.any():
+        prod = x[src] * x[dst] * signs
+        lam[prod < 0.0] = 0.0
+    return lam
+
+
+def state_activations(x: np.ndarray, lam_edges: np.ndarray) -> np.ndarray:
+    """Return the state activations Λ[i, i], shape (n,), given the edge activations."""
+    n2 = float(np.dot(x, x)) + TINY
+    rest = max(0.0, 1.0 - float(lam_edges.sum()))
+    return x * x * (rest / n2)
+
+
+def edge_phases(x: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """Return the phases Φ per edge, shape (n_edges,), in [0, 1] (meaningful while Λ > 0)."""
+    ai = np.abs(x[src])
+    aj = np.abs(x[dst])
+    return aj / (ai + aj + TINY)
+
+
+def edge_phase_velocities(x: np.ndarray, dx: np.ndarray, src: np.ndarray,
+                          dst: np.ndarray) -> np.ndarray:
+    """Return dΦ/dt per edge given the velocity ``dx`` of the state (chain rule on Φ)."""
+    sx = np.where(x >= 0.0, 1.0, -1.0)
+    ai = np.abs(x[src])
+    aj = np.abs(x[dst])
+    dai = sx[src] * dx[src]
+    daj = sx[dst] * dx[dst]
+    s = ai + aj + TINY
+    return (daj * ai - aj * dai) / (s * s)
+
+
+def to_matrix(n: int, src: np.ndarray, dst: np.ndarray, edge_values: np.ndarray,
+              diagonal: Optional[np.ndarray] = None) -> np.ndarray:
+    """Scatter per-edge values into an (n, n) matrix ``[dst, src]`` with an optional diagonal."""
+    m = np.zeros((n, n))
+    m[dst, src] = edge_values
+    if diagonal is not None:
+        m[np.arange(n), np.arange(n)] = diagonal
+    return m
+
+
+def normalized(lam: np.ndarray) -> np.ndarray:
+    """Return Λ (any shape) scaled to sum to exactly 1 (mixing weights)."""
+    total = float(lam.sum())
+    if total <= TINY:
+        raise ValueError('activations sum to zero; cannot normalise')
+    return lam / total

@@ -1,0 +1,265 @@
+"""The fast private integrator of the phase-state machine (Euler-Maruyama, O(edges) per step).
+
+It evaluates exactly the drift of :func:`phase_state_machine.dynamics.rhs` but caches every
+coefficient (pre-multiplied by the sub-step ``h``), skips what is inactive (bias, speed, filter,
+noise, enslavement, speed limit) and, for small graphs, folds ``ρ0 + ρΔ∘(T + G)`` and the bias
+into dense matrices (a dense mat-vec is cheaper than a scatter below ``DENSE_MAX`` states).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from phase_state_machine.dynamics import (Model, coupling_entries, enslavement_term,
+                                          speed_factor)
+from phase_state_machine.params import PSMParams
+
+__all__ = ['Kernel', 'DENSE_MAX']
+
+DENSE_MAX = 48
+_CONVERGED = 1e-10
+
+
+class Kernel:
+    """Cached coefficients and the sub-stepped Euler-Maruyama update of ``x`` (in place)."""
+
+    def __init__(self, model: Model, params: PSMParams, dense: Optional[bool] = None) -> None:
+        """Precompute the constant parts; inputs start neutral."""
+        self.model = model
+        n = model.n
+        e = model.src.size
+        self.n = n
+        self.dense = (n <= DENSE_MAX) if dense is None else bool(dense)
+        al, be = model.alpha, model.beta
+        self.alpha = al
+        self.uniform_alpha = bool(np.all(al == al[0]))
+        self.a0 = float(al[0])
+        self.unit_beta = bool(np.all(be == 1.0))
+        self.inv_beta = 1.0 / be
+        self.inv_ab = 1.0 / (be * al)
+        self.alpha2 = al * al
+        self.gamma = model.gamma
+        self.gamma2 = model.gamma == 2.0
+        self.alpha_max = float(al.max())
+        self.bias_sign = model.bias_signs
+        self.tau = params.filter_time_constant
+        self.eps = params.epsilon
+        self.rng = np.random.default_rng(params.seed)
+        self.limit = params.speed_limit
+        self.max_substep = params.max_substep
+        if self.dense:
+            self.rho0 = (al[:, None] / be[None, :]) * (np.eye(n) - 1.0 - al[:, None] / al[None, :])
+        # inputs: targets and filtered values
+        self.g_target = np.ones(n)
+        self.g = np.ones(n)
+        self.b_target = np.zeros(e)
+        self.b = np.zeros(e)
+        self.speed_e = np.zeros(e)
+        self.speed_s = np.zeros(n)
+        self.phase_target = np.zeros(e)
+        self.phase_gain = np.zeros(e)
+        self.filtering = False
+        self.eta_on = False
+        self.ensl_on = False
+        self._h = None
+        self._rebuild_coupling()
+        self._rebuild_bias()
+        self._update_kappa()
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def set_greediness(self, g: np.ndarray) -> None:
+        """Set the greediness target (filtered if a time constant is set)."""
+        self.g_target = g.astype(float).copy()
+        if self.tau <= 0.0:
+            self.g = self.g_target.copy()
+            self._rebuild_coupling()
+        self._refresh_filtering()
+        self._update_kappa()
+
+    def set_bias(self, b: np.ndarray) -> None:
+        """Set the per-edge bias target (filtered if a time constant is set)."""
+        self.b_target = b.astype(float).copy()
+        if self.tau <= 0.0:
+            self.b = self.b_target.copy()
+            self._rebuild_bias()
+        self._refresh_filtering()
+        self._update_kappa()
+
+    def set_speed(self, speed_edges: np.ndarray, speed_states: np.ndarray) -> None:
+        """Set the speed exponents A of transitions and states."""
+        self.speed_e = speed_edges.astype(float).copy()
+        self.speed_s = speed_states.astype(float).copy()
+        self.eta_on = bool(self.speed_e.any() or self.speed_s.any())
+        self._update_kappa()
+
+    def set_enslavement(self, target: np.ndarray, gain: np.ndarray) -> None:
+        """Set per-edge phase targets and gains (1/s)."""
+        self.phase_target = target.astype(float).copy()
+        self.phase_gain = gain.astype(float).copy()
+        self.ensl_on = bool(self.phase_gain.any())
+        self._update_kappa()
+
+    def reset_filters(self) -> None:
+        """Jump the filtered inputs to their targets."""
+        self.g = self.g_target.copy()
+        self.b = self.b_target.copy()
+        self._rebuild_coupling()
+        self._rebuild_bias()
+        self.filtering = False
+        self._update_kappa()
+
+    # -- coefficient caches -----------------------------------------------------------------------
+    def _refresh_filtering(self) -> None:
+        """Filtering is active while a filtered input differs from its target."""
+        self.filtering = self.tau > 0.0 and (not np.array_equal(self.g, self.g_target) or
+                                             not np.array_equal(self.b, self.b_target))
+
+    def _update_kappa(self) -> None:
+        """Stiffness bound (1/s) that sets the number of Euler sub-steps."""
+        gmax = max(float(np.max(np.abs(self.g_target))), float(np.max(np.abs(self.g))))
+        amax = 0.0
+        if self.speed_e.size:
+            amax = max(amax, float(self.speed_e.max()))
+        amax = max(amax, float(self.speed_s.max()))
+        eta_max = 2.0 ** max(0.0, amax)
+        bmax = 0.0
+        if self.b.size:
+            bmax = max(float(np.max(np.abs(self.b))), float(np.max(np.abs(self.b_target))))
+        kmax = float(np.max(np.abs(self.phase_gain))) if self.phase_gain.size else 0.0
+        self.kappa = eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + 2.0 * kmax
+
+    def _rebuild_coupling(self) -> None:
+        """Recompute the entries of ρΔ∘(T + G) for the current (filtered) greediness."""
+        rows, cols, vals, edge = coupling_entries(self.model, self.g)
+        static = (edge < 0) & (vals != 0.0)
+        self.rows, self.cols, self.vals = rows[static], cols[static], vals[static]
+        gated = edge >= 0
+        self.gated = bool(gated.any())
+        if self.gated:
+            gedges = np.unique(edge[gated])
+            local = np.searchsorted(gedges, edge[gated])
+            self.gsrc = self.model.src[gedges]
+            self.gdst = self.model.dst[gedges]
+            self.gsign = self.model.signs[gedges].astype(float)
+            self.grows, self.gcols = rows[gated], cols[gated]
+            self.gvals, self.gloc = vals[gated], local
+        if self.dense:
+            m = self.rho0.copy()
+            np.add.at(m, (self.rows, self.cols), self.vals)
+            self.M = m
+        self._h = None
+
+    def _rebuild_bias(self) -> None:
+        """Recompute the active bias entries (per edge, signed, β-normalised)."""
+        on = np.flatnonzero(self.b)
+        self.bias_on = on.size > 0
+        src = self.model.src[on]
+        self.bsrc = src
+        self.bdst = self.model.dst[on]
+        self.bval = self.b[on] * self.bias_sign[on] * (self.inv_beta[src] ** 2)
+        if self.dense:
+            bd = np.zeros((self.n, self.n))
+            np.add.at(bd, (self.bdst, self.bsrc), self.bval)
+            self.Bd = bd
+        self._h = None
+
+    def _scale(self, h: float) -> None:
+        """Cache the coefficients pre-multiplied by the sub-step ``h``."""
+        self._h = h
+        self.h_alpha = self.alpha * h
+        self.h_a0 = self.a0 * h
+        self.h_alpha2 = self.alpha2 * h
+        if self.dense:
+            self.h_M = self.M * h
+            if self.bias_on:
+                self.h_Bd = self.Bd * h
+        else:
+            self.h_vals = self.vals * h
+            if self.bias_on:
+                self.h_bval = self.bval * h
+        if self.gated:
+            self.h_gvals = self.gvals * h
+
+    def _filter(self, h: float) -> None:
+        """Advance the first-order low-pass of bias and greediness by ``h``."""
+        c = 1.0 - math.exp(-h / self.tau)
+        changed = False
+        for cur, tgt, rebuild in ((self.g, self.g_target, self._rebuild_coupling),
+                                  (self.b, self.b_target, self._rebuild_bias)):
+            if cur.size == 0 or np.array_equal(cur, tgt):
+                continue
+            cur += c * (tgt - cur)
+            if float(np.max(np.abs(tgt - cur))) <= _CONVERGED * (1.0 + float(np.max(np.abs(tgt)))):
+                cur[:] = tgt
+            rebuild()
+            changed = True
+        if changed:
+            self._refresh_filtering()
+            self._update_kappa()
+
+    # -- evaluation -----------------------------------------------------------------------------
+    def increment(self, x: np.ndarray, h: float) -> np.ndarray:
+        """Return ``h · ẋ(x)`` (deterministic drift over one sub-step)."""
+        if self._h != h:
+            self._scale(h)
+        y = x * x if self.gamma2 else np.abs(x) ** self.gamma
+        if self.dense:
+            m = self.h_M @ y
+        else:
+            yb = y if self.unit_beta else y * self.inv_beta
+            if self.uniform_alpha:
+                m = yb - (float(yb.sum()) + self.a0 * float(y @ self.inv_ab))
+                m *= self.h_a0
+            else:
+                m = self.h_alpha * (yb - float(yb.sum()))
+                m -= self.h_alpha2 * float(y @ self.inv_ab)
+            if self.rows.size:
+                m += np.bincount(self.rows, self.h_vals * y[self.cols], minlength=self.n)
+        if self.gated:
+            gate = (x[self.gsrc] * x[self.gdst] * self.gsign) >= 0.0
+            w = self.h_gvals * gate[self.gloc]
+            w *= y[self.gcols]
+            m += np.bincount(self.grows, w, minlength=self.n)
+        m += self.h_alpha
+        m *= x
+        if self.eta_on:
+            m *= speed_factor(x, self.model, self.speed_e, self.speed_s)
+        if self.bias_on:
+            ax = np.abs(x)
+            q = ax * x
+            if self.dense:
+                d = self.h_Bd @ q
+            else:
+                d = np.bincount(self.bdst, self.h_bval * q[self.bsrc], minlength=self.n)
+            if self.unit_beta:
+                d *= 1.0 - ax
+            else:
+                d *= 1.0 - ax * self.inv_beta
+            m += d
+        if self.ensl_on:
+            m += h * enslavement_term(x, self.model, self.phase_target, self.phase_gain)
+        if self.limit != math.inf:
+            norm = math.sqrt(float(m @ m))
+            lim = self.limit * h
+            if norm > lim:
+                m *= lim / norm
+        return m
+
+    def drift(self, x: np.ndarray) -> np.ndarray:
+        """Return ``ẋ(x)`` (deterministic, after the speed limit)."""
+        return self.increment(x, 1.0)
+
+    def advance(self, x: np.ndarray, dt: float) -> int:
+        """Advance ``x`` in place by ``dt`` seconds; return the number of sub-steps used."""
+        nsub = max(1, math.ceil(dt * self.kappa / self.max_substep - 1e-9))
+        h = dt / nsub
+        for _ in range(nsub):
+            if self.filtering:
+                self._filter(h)
+            x += self.increment(x, h)
+            if self.eps:
+                x += (self.eps * math.sqrt(h)) * self.rng.standard_normal(self.n)
+        return nsub
