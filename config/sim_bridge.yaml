@@ -1,0 +1,24 @@
+# Defaults of the MuJoCo bridge node (sim_bridge). Rates are in Hz of sim time.
+sim_bridge:
+  ros__parameters:
+    # Physics steps per sim second (read only).
+    physics_rate: 1000
+    # Loop ticks per sim second: /clock is published every tick; physics_rate must be a multiple.
+    control_rate: 500
+    # /joint_states and /object/pose rates (rounded to whole control periods).
+    joint_state_rate: 250.0
+    object_pose_rate: 50.0
+    # Sim seconds per wall second: 1.0 real time, > 1 faster, 0 as fast as possible.
+    real_time_factor: 1.0
+    # Sim seconds without an arm command before the arm holds its current pose (0 = never).
+    command_timeout: 0.5
+    # Feed the finite-difference velocity of successive arm commands forward.
+    velocity_feedforward: true
+    arm_command_topic: /arm_controller/commands
+    gripper_command_topic: /gripper_controller/commands
+    # Reset randomisation and grasp / handover geometry (m).
+    seed: 0
+    object_position_noise: 0.0
+    grasp_radius: 0.025
+    handover_radius: 0.08
+    start_paused: false

@@ -1,0 +1,254 @@
+"""The sim bridge's loop logic without ROS: command checks, timeout hold, pacing, statistics.
+
+``bridge_node`` is a thin adapter around :class:`BridgeCore` (commands in, physics ticks, readouts
+out) and :class:`Pacer` (wall-clock deadlines for a real-time factor).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+from typing import Optional, Sequence
+
+import numpy as np
+
+from sim_bridge.physics import HandoverSim, SimConfig, check_vector, steps_per_period
+
+#: Franka's joint velocity limits (rad/s), used to bound the velocity feed-forward.
+ARM_DQ_MAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+
+
+@dataclasses.dataclass(frozen=True)
+class BridgeConfig:
+    """Configuration of the bridge loop.
+
+    Attributes
+    ----------
+    sim : SimConfig
+        Physics configuration (its ``timestep`` is 1 / physics_rate).
+    control_period : float
+        Sim time (s) advanced per loop tick; a whole multiple of ``sim.timestep``. ``/clock`` is
+        published every tick.
+    joint_state_period, object_pose_period : float
+        Publication periods (s), whole multiples of ``control_period``.
+    command_timeout : float
+        Sim time (s) without an arm command after which the arm holds its current pose; 0: never.
+    velocity_feedforward : bool
+        Feed the finite-difference velocity of successive arm commands forward (low-passed).
+    feedforward_time_constant : float
+        Time constant (s) of that low-pass filter, > 0.
+    """
+
+    sim: SimConfig = SimConfig()
+    control_period: float = 0.002
+    joint_state_period: float = 0.004
+    object_pose_period: float = 0.02
+    command_timeout: float = 0.5
+    velocity_feedforward: bool = True
+    feedforward_time_constant: float = 0.02
+
+    def __post_init__(self) -> None:
+        """Validate the periods (whole multiples) and the timeout."""
+        steps_per_period(self.control_period, self.sim.timestep)
+        for name in ('joint_state_period', 'object_pose_period'):
+            try:
+                steps_per_period(getattr(self, name), self.control_period)
+            except ValueError as exc:
+                raise ValueError(f'{name}: expected a whole multiple of control_period '
+                                 f'{self.control_period} s, got {getattr(self, name)!r}') from exc
+        if not (np.isfinite(self.command_timeout) and self.command_timeout >= 0):
+            raise ValueError(f'command_timeout: expected a number >= 0 s, got '
+                             f'{self.command_timeout!r}')
+        if not (np.isfinite(self.feedforward_time_constant)
+                and self.feedforward_time_constant > 0):
+            raise ValueError('feedforward_time_constant: expected a positive number, got '
+                             f'{self.feedforward_time_constant!r}')
+
+
+@dataclasses.dataclass
+class BridgeStats:
+    """Counters reported on /diagnostics."""
+
+    rejected_arm: int = 0
+    rejected_gripper: int = 0
+    rejected_human: int = 0
+    clamped_arm: int = 0
+    clamped_gripper: int = 0
+    timeouts: int = 0
+    arm_commands: int = 0
+
+
+class BridgeCore:
+    """Commands in, physics ticks, readouts out.
+
+    Parameters
+    ----------
+    config : BridgeConfig
+    """
+
+    def __init__(self, config: BridgeConfig = BridgeConfig()) -> None:
+        """Build the physics and the tick schedule."""
+        self.config = config
+        self.sim = HandoverSim(config.sim)
+        self.steps = steps_per_period(config.control_period, config.sim.timestep)
+        self.joint_state_every = steps_per_period(config.joint_state_period,
+                                                  config.control_period)
+        self.object_pose_every = steps_per_period(config.object_pose_period,
+                                                  config.control_period)
+        self.stats = BridgeStats()
+        self.ticks = 0
+        self._last_cmd: Optional[np.ndarray] = None
+        self._last_cmd_time: Optional[float] = None
+        self._dq_ff = np.zeros(7)
+        self._holding = False
+
+    def reset(self) -> None:
+        """Reset the physics to ``home`` and forget the command history (not the counters)."""
+        self.sim.reset()
+        self._last_cmd = None
+        self._last_cmd_time = None
+        self._dq_ff = np.zeros(7)
+        self._holding = False
+
+    def on_arm_command(self, values: Sequence[float]) -> str:
+        """Apply an arm command; return ``'ok'``, ``'clamped'`` or ``'rejected'``."""
+        try:
+            q = check_vector(values, 7, 'arm command')
+        except ValueError:
+            self.stats.rejected_arm += 1
+            return 'rejected'
+        now = self.sim.time
+        if self.config.velocity_feedforward and self._last_cmd is not None:
+            dt = now - self._last_cmd_time
+            if 0 < self.config.command_timeout < dt:
+                self._dq_ff = np.zeros(7)
+            elif dt > 0.5 * self.config.control_period:
+                raw = np.clip((q - self._last_cmd) / dt, -ARM_DQ_MAX, ARM_DQ_MAX)
+                alpha = dt / (dt + self.config.feedforward_time_constant)
+                self._dq_ff = self._dq_ff + alpha * (raw - self._dq_ff)
+        if self._last_cmd is None or now > self._last_cmd_time:
+            self._last_cmd_time = now
+        self._last_cmd = q
+        clamped = self.sim.set_arm_command(q, self._dq_ff)
+        self._holding = False
+        self.stats.arm_commands += 1
+        if np.any(clamped):
+            self.stats.clamped_arm += 1
+            return 'clamped'
+        return 'ok'
+
+    def on_gripper_command(self, values: Sequence[float]) -> str:
+        """Apply a gripper command (1 value); return ``'ok'``, ``'clamped'`` or ``'rejected'``."""
+        try:
+            opening = check_vector(values, 1, 'gripper command')[0]
+        except ValueError:
+            self.stats.rejected_gripper += 1
+            return 'rejected'
+        if self.sim.set_gripper_command(opening):
+            self.stats.clamped_gripper += 1
+            return 'clamped'
+        return 'ok'
+
+    def on_human(self, part: str, pos: Sequence[float],
+                 quat_xyzw: Optional[Sequence[float]] = None) -> bool:
+        """Move ``'torso'``, ``'left_hand'`` or ``'right_hand'``; False if rejected (counted)."""
+        try:
+            if part == 'torso':
+                self.sim.set_human(torso_pos=pos, torso_quat_xyzw=quat_xyzw)
+            elif part in ('left_hand', 'right_hand'):
+                self.sim.set_human(**{f'{part.split("_")[0]}_pos': pos})
+            else:
+                raise ValueError(f'part: unknown {part!r}')
+        except ValueError:
+            self.stats.rejected_human += 1
+            return False
+        return True
+
+    def command_age(self) -> float:
+        """Return the sim time (s) since the last arm command (inf if none yet)."""
+        if self._last_cmd_time is None:
+            return float('inf')
+        return self.sim.time - self._last_cmd_time
+
+    def tick(self) -> list[tuple[float, str]]:
+        """Advance one control period; hold the pose on a command timeout; return the events."""
+        timeout = self.config.command_timeout
+        if (timeout > 0 and not self._holding and self._last_cmd_time is not None
+                and self.command_age() > timeout):
+            self.sim.hold()
+            self._dq_ff = np.zeros(7)
+            self._holding = True
+            self.stats.timeouts += 1
+        self.sim.step(self.steps)
+        self.ticks += 1
+        return self.sim.pop_events()
+
+    def publish_joint_states_now(self) -> bool:
+        """Return whether this tick's joint states are due."""
+        return self.ticks % self.joint_state_every == 0
+
+    def publish_object_pose_now(self) -> bool:
+        """Return whether this tick's object pose is due."""
+        return self.ticks % self.object_pose_every == 0
+
+
+class Pacer:
+    """Wall-clock deadlines for ticks of ``period`` sim seconds at a real-time factor.
+
+    Parameters
+    ----------
+    period : float
+        Sim time per tick (s), > 0.
+    real_time_factor : float
+        Sim seconds per wall second; 0 runs as fast as possible.
+    max_lag : float
+        Wall seconds behind schedule after which the schedule restarts (counted in ``overruns``)
+        instead of bursting to catch up.
+    """
+
+    def __init__(self, period: float, real_time_factor: float = 1.0, max_lag: float = 0.1,
+                 history: int = 20000) -> None:
+        """Set up an unstarted schedule."""
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f'period: expected a positive number of seconds, got {period!r}')
+        self.period = period
+        self.max_lag = max_lag
+        self.real_time_factor = 1.0
+        self.set_real_time_factor(real_time_factor)
+        self.overruns = 0
+        self._deadline: Optional[float] = None
+        self.tick_times: collections.deque = collections.deque(maxlen=history)
+
+    def set_real_time_factor(self, rtf: float) -> None:
+        """Change the real-time factor (>= 0) and restart the schedule."""
+        if not (np.isfinite(rtf) and rtf >= 0):
+            raise ValueError(f'real_time_factor: expected a number >= 0, got {rtf!r}')
+        self.real_time_factor = float(rtf)
+        self._deadline = None
+
+    def restart(self) -> None:
+        """Forget the schedule (after a pause): the next tick is due at once."""
+        self._deadline = None
+
+    def wait_time(self, now: float) -> float:
+        """Return the wall time (s) until the next tick is due (0 if due)."""
+        if self._deadline is None or self.real_time_factor == 0:
+            return 0.0
+        return max(0.0, self._deadline - now)
+
+    def mark_tick(self, now: float) -> None:
+        """Record a tick at wall time ``now`` and set the next deadline."""
+        self.tick_times.append(now)
+        if self.real_time_factor == 0:
+            return
+        wall_period = self.period / self.real_time_factor
+        if self._deadline is None or now - self._deadline > self.max_lag:
+            if self._deadline is not None:
+                self.overruns += 1
+            self._deadline = now
+        self._deadline += wall_period
+
+    def loop_periods(self) -> np.ndarray:
+        """Return the recorded wall periods between ticks (s)."""
+        times = np.asarray(self.tick_times)
+        return np.diff(times) if times.size > 1 else np.zeros(0)
