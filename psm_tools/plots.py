@@ -1,0 +1,172 @@
+"""Figures of a handover run: cues, Λ and Φ over time, joints against the Panda's limits, paths.
+
+All functions take a :class:`~psm_tools.analysis.RunLog` (plus optional cues) and write a PNG.
+"""
+
+from __future__ import annotations
+
+import pathlib
+from typing import Optional, Sequence
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from handover_node.kinematics import Q_MAX, Q_MIN  # noqa: E402
+from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V  # noqa: E402
+from psm_tools.analysis import RunLog  # noqa: E402
+
+__all__ = ['plot_activations_phases', 'plot_joints', 'plot_comparison']
+
+_EVENT_STYLE = {'grasped': ('tab:gray', 'grasped'), 'dropped': ('tab:red', 'dropped'),
+                'handed_over:left': ('tab:green', 'handed over (left)'),
+                'handed_over:right': ('tab:green', 'handed over (right)')}
+
+
+def _mark_events(ax, log: RunLog, label: bool = False) -> None:
+    for t, name in log.events:
+        color, text = _EVENT_STYLE.get(name, ('k', name))
+        ax.axvline(t, color=color, lw=1.0, ls='--', alpha=0.8)
+        if label:
+            ax.text(t, 1.02, text, rotation=0, fontsize=7, color=color,
+                    transform=ax.get_xaxis_transform(), ha='center', va='bottom')
+    for c in log.cue_changes:
+        ax.axvline(c.t, color='tab:purple', lw=0.8, ls=':', alpha=0.9)
+
+
+def plot_activations_phases(log: RunLog, path: str | pathlib.Path, title: str = '',
+                            cue_names: Sequence[str] = (), cues: Optional[np.ndarray] = None,
+                            min_activation: float = 0.01) -> pathlib.Path:
+    """Plot cues, transition and state activations Λ, and transition phases Φ over time.
+
+    Phases are drawn only where their transition's activation exceeds `min_activation` (as in
+    the seed's figure): elsewhere a phase is not meaningful.
+    """
+    rows = 4 if cues is not None and len(cue_names) else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(11, 2.3 * rows + 0.6), sharex=True)
+    axes = list(axes)
+    if rows == 4:
+        ax = axes.pop(0)
+        for i, name in enumerate(cue_names):
+            if name in ('proximity', 'facing'):
+                continue
+            ax.plot(log.t, cues[:, i], lw=1.2, label=name)
+        ax.set_ylabel('cue')
+        ax.set_ylim(-0.05, 1.1)
+        ax.legend(loc='upper left', fontsize=7, ncol=5)
+        _mark_events(ax, log, label=True)
+    ax_s, ax_t, ax_p = axes
+    for i, name in enumerate(log.state_names):
+        ax_s.plot(log.t, log.state_act[:, i], lw=1.4, label=name)
+    ax_s.set_ylabel('Λ state')
+    ax_s.legend(loc='upper left', fontsize=7, ncol=5)
+    for i, name in enumerate(log.edge_names):
+        line, = ax_t.plot(log.t, log.edge_act[:, i], lw=1.4, label=name)
+        phase = np.where(log.edge_act[:, i] > min_activation, log.edge_phase[:, i], np.nan)
+        ax_p.plot(log.t, phase, lw=1.4, color=line.get_color(), label=name)
+    ax_t.set_ylabel('Λ transition')
+    ax_t.legend(loc='upper left', fontsize=7, ncol=4)
+    ax_p.set_ylabel('Φ transition')
+    ax_p.set_xlabel('simulated time (s)')
+    for ax in (ax_s, ax_t, ax_p):
+        ax.set_ylim(-0.05, 1.1)
+        ax.grid(alpha=0.3)
+        _mark_events(ax, log)
+    fig.suptitle(title or 'Phase-state machine: activations Λ and phases Φ')
+    fig.tight_layout()
+    out = pathlib.Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_joints(log: RunLog, dt: float, path: str | pathlib.Path, title: str = '') -> pathlib.Path:
+    """Plot each joint command against its position limits, and the limit ratios over time."""
+    q = log.q_cmd
+    dq = np.diff(q, axis=0) / dt
+    ddq = np.diff(dq, axis=0) / dt
+    dddq = np.diff(ddq, axis=0) / dt
+    fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
+    for j in range(7):
+        ax = axes.flat[j]
+        ax.plot(log.t, q[:, j], lw=1.2, color='tab:blue')
+        ax.axhline(Q_MIN[j], color='tab:red', ls='--', lw=0.8)
+        ax.axhline(Q_MAX[j], color='tab:red', ls='--', lw=0.8)
+        span = Q_MAX[j] - Q_MIN[j]
+        ax.set_ylim(Q_MIN[j] - 0.05 * span, Q_MAX[j] + 0.05 * span)
+        ax.set_ylabel(f'q{j + 1} (rad)')
+        ax.grid(alpha=0.3)
+        _mark_events(ax, log)
+    ax = axes.flat[7]
+    for values, limit, name, off in ((dq, FRANKA_V, 'velocity', 1), (ddq, FRANKA_A, 'acceleration', 2),
+                                     (dddq, FRANKA_J, 'jerk', 3)):
+        ratio = np.max(np.abs(values) / limit, axis=1)
+        ax.plot(log.t[off:], ratio, lw=1.0, label=f'{name} (max {ratio.max():.2f})')
+    ax.axhline(1.0, color='tab:red', ls='--', lw=0.8)
+    ax.set_ylim(0, 1.1)
+    ax.set_ylabel('|value| / limit')
+    ax.legend(fontsize=7, loc='upper left')
+    ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel('simulated time (s)')
+    fig.suptitle(title or 'Joint commands against the Panda limits (red: position limits)')
+    fig.tight_layout()
+    out = pathlib.Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_comparison(logs: dict, path: str | pathlib.Path, title: str = '') -> pathlib.Path:
+    """Compare behaviours on one scenario: end-effector paths (top and side) and Λ of the reaches.
+
+    `logs` maps a label (e.g. 'psm', 'fsm') to its RunLog.
+    """
+    labels = list(logs)
+    fig = plt.figure(figsize=(12, 3.2 + 2.2 * len(labels)))
+    grid = fig.add_gridspec(1 + len(labels), 2, height_ratios=[1.6] + [1.0] * len(labels))
+    ax_top = fig.add_subplot(grid[0, 0])
+    ax_side = fig.add_subplot(grid[0, 1])
+    colors = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red']
+    for k, label in enumerate(labels):
+        log = logs[label]
+        ax_top.plot(log.ee[:, 1], log.ee[:, 0], color=colors[k % 4], lw=1.5, label=label)
+        ax_side.plot(log.t, log.ee[:, 1], color=colors[k % 4], lw=1.5, label=f'{label}: y')
+        ax_side.plot(log.t, log.ee[:, 0], color=colors[k % 4], lw=1.0, ls='--',
+                     label=f'{label}: x')
+    first = logs[labels[0]]
+    for side, marker in (('left', '<'), ('right', '>')):
+        h = first.hands[side]
+        ax_top.plot(h[:, 1], h[:, 0], color='k', lw=0.6, alpha=0.5)
+        ax_top.plot(h[-1, 1], h[-1, 0], marker=marker, color='k', ls='', label=f'{side} hand')
+    ax_top.set_xlabel('y (m)  (person\'s left hand at negative y)')
+    ax_top.set_ylabel('x (m), towards the person')
+    ax_top.set_title('end-effector path, top view')
+    ax_top.invert_xaxis()
+    ax_top.legend(fontsize=7)
+    ax_top.grid(alpha=0.3)
+    ax_side.set_xlabel('simulated time (s)')
+    ax_side.set_ylabel('TCP position (m)')
+    ax_side.set_title('end effector over time')
+    ax_side.legend(fontsize=7, ncol=2)
+    ax_side.grid(alpha=0.3)
+    _mark_events(ax_side, first)
+    for k, label in enumerate(labels):
+        log = logs[label]
+        ax = fig.add_subplot(grid[1 + k, :])
+        for i, name in enumerate(log.edge_names):
+            if log.edge_act[:, i].max() > 0.05:
+                ax.plot(log.t, log.edge_act[:, i], lw=1.3, label=name)
+        ax.set_ylabel(f'Λ ({label})')
+        ax.set_ylim(-0.05, 1.1)
+        ax.legend(fontsize=7, loc='upper left', ncol=4)
+        ax.grid(alpha=0.3)
+        _mark_events(ax, log)
+    fig.suptitle(title or 'Same scenario, both behaviours')
+    fig.tight_layout()
+    out = pathlib.Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
