@@ -1,4 +1,4 @@
-"""Launch the simulated handover with a full ROS 2 install: `ros2 launch psm_handover handover.launch.py`.
+"""Launch the simulated handover on a full ROS 2 install (`ros2 launch psm_handover ...`).
 
 The same executables and parameter files as the plain-Python bringup (`make demo`): the MuJoCo
 bridge (the clock source), the scripted person, the phase-state machine and the controller, all on

@@ -100,7 +100,8 @@ def plot_joints(log: RunLog, dt: float, path: str | pathlib.Path, title: str = '
         ax.grid(alpha=0.3)
         _mark_events(ax, log)
     ax = axes.flat[7]
-    for values, limit, name, off in ((dq, FRANKA_V, 'velocity', 1), (ddq, FRANKA_A, 'acceleration', 2),
+    for values, limit, name, off in ((dq, FRANKA_V, 'velocity', 1),
+                                     (ddq, FRANKA_A, 'acceleration', 2),
                                      (dddq, FRANKA_J, 'jerk', 3)):
         ratio = np.max(np.abs(values) / limit, axis=1)
         ax.plot(log.t[off:], ratio, lw=1.0, label=f'{name} (max {ratio.max():.2f})')
