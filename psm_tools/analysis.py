@@ -127,7 +127,7 @@ def count_reversals(edge_act: np.ndarray, edge_phase: np.ndarray, columns: Seque
 
 
 def _derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Velocity, acceleration and jerk by backward differences at a fixed period."""
+    """Return velocity, acceleration and jerk by backward differences at a fixed period."""
     dq = np.diff(q, axis=0) / dt
     ddq = np.diff(dq, axis=0) / dt
     dddq = np.diff(ddq, axis=0) / dt
@@ -154,7 +154,7 @@ def min_position_margin(q_cmd: np.ndarray) -> float:
 
 
 def _velocity(t: np.ndarray, x: np.ndarray, smooth: float = 0.1) -> np.ndarray:
-    """End-effector velocity by central differences over about `smooth` seconds."""
+    """Return the end-effector velocity by central differences over about `smooth` s."""
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     k = max(1, int(round(smooth / dt / 2)))
     v = np.zeros_like(x)
@@ -164,7 +164,7 @@ def _velocity(t: np.ndarray, x: np.ndarray, smooth: float = 0.1) -> np.ndarray:
 
 
 def _direction(log: RunLog, i: int, change: CueChange) -> np.ndarray:
-    """Unit direction the robot should move in after `change`, from tick `i`."""
+    """Return the unit direction the robot should move in after `change`, from tick `i`."""
     if change.kind == 'away':
         d = -np.array([1.0, 0.0, 0.0])  # back towards the robot base, away from the person
     else:
