@@ -1,0 +1,182 @@
+"""`psm-handover-eval`: run scenarios headless and report what happened, as JSON and tables.
+
+One scenario::
+
+    psm-handover-eval config/scenarios/left_hand.yaml --json out.json [--behaviour fsm]
+
+The whole suite, both behaviours, with a markdown and CSV table and comparison figures::
+
+    psm-handover-eval --suite config/scenarios --out results/
+
+Runs use the lock-step runner (:mod:`psm_tools.lockstep`): the same PSM, controller and physics
+objects the nodes wrap, stepped deterministically and faster than real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import pathlib
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from typing import Optional, Sequence
+
+__all__ = ['main', 'evaluate_file', 'suite_table', 'BEHAVIOURS']
+
+BEHAVIOURS = ('psm', 'fsm')
+COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_s',
+           'reaction_s', 'travel_after_away_m', 'reversals', 'path_length_m', 'jerk_integral',
+           'velocity', 'acceleration', 'jerk', 'min_margin_rad']
+
+
+def _progress(name: str):
+    def report(t: float, duration: float) -> None:
+        print(f'  {name}: {t:5.1f} / {duration:.1f} s simulated', file=sys.stderr, flush=True)
+    return report
+
+
+def evaluate_file(path: str, behaviour: str = 'psm', quiet: bool = False,
+                  keep_log: bool = False):
+    """Run one scenario file; return its metrics dict (and the LockstepResult if `keep_log`)."""
+    from psm_tools.lockstep import run_scenario
+    from sim_bridge.human import load_scenario
+    scenario = load_scenario(path)
+    result = run_scenario(scenario, behaviour=behaviour,
+                          progress=None if quiet else _progress(f'{scenario.name}/{behaviour}'))
+    metrics = dict(result.metrics)
+    metrics['real_time_factor'] = round(result.real_time_factor, 2)
+    metrics['scenario_file'] = str(path)
+    return (metrics, result) if keep_log else metrics
+
+
+def _reaction(m: dict) -> Optional[float]:
+    """Return the slowest reaction to a change of mind (the last hand or away cue after the first).
+
+    The first cue starts the negotiation; later cues (another hand, turning away) are changes of
+    mind, which is what the behaviours differ in. For a single cue, its own latency.
+    """
+    lat = [r['latency_s'] for r in m['reactions']]
+    if not lat:
+        return None
+    later = lat[1:] if len(lat) > 1 else lat
+    if any(v is None for v in later):
+        return math.inf
+    return max(later)
+
+
+def _row(m: dict) -> dict:
+    away = [r.get('travel_towards_person_m') for r in m['reactions'] if r['cue'] == 'away']
+    lr = m['limit_ratio']
+    expected = m.get('expected_outcome')
+    return {'scenario': m['scenario'], 'behaviour': m['behaviour'], 'expected': expected or '',
+            'outcome': m['outcome'],
+            'ok': '' if expected is None else ('yes' if m['outcome'] == expected else 'NO'),
+            'handover_time_s': m['handover_time_s'], 'reaction_s': _reaction(m),
+            'travel_after_away_m': max(away) if away else None, 'reversals': m['reversals'],
+            'path_length_m': m['path_length_m'], 'jerk_integral': m['jerk_integral'],
+            'velocity': lr['velocity'], 'acceleration': lr['acceleration'], 'jerk': lr['jerk'],
+            'min_margin_rad': m['min_position_margin_rad']}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return '–'
+    if isinstance(v, float):
+        if math.isinf(v):
+            return 'never'
+        return f'{v:.3g}' if abs(v) >= 100 else f'{v:.2f}'
+    return str(v)
+
+
+def suite_table(metrics: Sequence[dict]) -> str:
+    """Return the markdown table of a suite run (one row per scenario and behaviour)."""
+    rows = [_row(m) for m in metrics]
+    lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
+    for r in rows:
+        lines.append('| ' + ' | '.join(_fmt(r[c]) for c in COLUMNS) + ' |')
+    return '\n'.join(lines)
+
+
+def _suite_job(args):
+    path, behaviour = args
+    metrics, result = evaluate_file(path, behaviour, quiet=True, keep_log=True)
+    return metrics, result
+
+
+def run_suite(directory: str, out: pathlib.Path, jobs: int, behaviours=BEHAVIOURS,
+              figure_scenarios: Sequence[str] = ('switch_left_to_right', 'turn_away')) -> list:
+    """Run every scenario of `directory` with every behaviour; write tables and figures."""
+    from psm_tools.plots import plot_activations_phases, plot_comparison
+    files = sorted(str(p) for p in pathlib.Path(directory).glob('*.yaml'))
+    if not files:
+        raise SystemExit(f'error: no scenario files (*.yaml) in {directory}')
+    out.mkdir(parents=True, exist_ok=True)
+    work = [(f, b) for f in files for b in behaviours]
+    results = {}
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for k, (metrics, result) in enumerate(pool.map(_suite_job, work), 1):
+            results[(metrics['scenario'], metrics['behaviour'])] = (metrics, result)
+            print(f'[{k}/{len(work)}] {metrics["scenario"]:24s} {metrics["behaviour"]}: '
+                  f'{metrics["outcome"]:7s} handover at {_fmt(metrics["handover_time_s"])} s '
+                  f'(rtf {metrics["real_time_factor"]})', file=sys.stderr, flush=True)
+    metrics = [results[(m, b)][0] for m, b in sorted(results)]
+    for m in metrics:
+        m.pop('events', None)
+    (out / 'suite.json').write_text(json.dumps(metrics, indent=1))
+    table = suite_table(metrics)
+    (out / 'suite.md').write_text(table + '\n')
+    with open(out / 'suite.csv', 'w', newline='') as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        for m in metrics:
+            writer.writerow(_row(m))
+    names = sorted({m['scenario'] for m in metrics})
+    for name in names:
+        logs = {b: results[(name, b)][1].log for b in behaviours if (name, b) in results}
+        if name in figure_scenarios or len(names) <= 3:
+            plot_comparison(logs, out / f'compare_{name}.png',
+                            title=f'{name}: phase-state machine vs discrete baseline')
+            for b, res in ((b, results[(name, b)][1]) for b in logs):
+                plot_activations_phases(res.log, out / f'lambda_phi_{name}_{b}.png',
+                                        title=f'{name} ({b})', cue_names=res.cue_names,
+                                        cues=res.cues)
+    print(table)
+    return metrics
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the command line tool; return the exit code."""
+    parser = argparse.ArgumentParser(prog='psm-handover-eval', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', nargs='?', help='scenario YAML file')
+    parser.add_argument('--json', help='write the metrics of the scenario to this file')
+    parser.add_argument('--behaviour', choices=BEHAVIOURS, default='psm',
+                        help='psm: phase-state machine; fsm: discrete baseline (hybrid automaton)')
+    parser.add_argument('--suite', metavar='DIR',
+                        help='run every scenario in DIR with both behaviours')
+    parser.add_argument('--out', default='results', help='output folder of --suite')
+    parser.add_argument('--jobs', type=int, default=max(1, min(2, os.cpu_count() or 1)),
+                        help='parallel runs in --suite mode')
+    parser.add_argument('--quiet', action='store_true', help='no progress output')
+    args = parser.parse_args(argv)
+    if args.suite:
+        run_suite(args.suite, pathlib.Path(args.out), args.jobs)
+        return 0
+    if not args.scenario:
+        parser.error('give a scenario file, or --suite DIR')
+    try:
+        metrics = evaluate_file(args.scenario, args.behaviour, quiet=args.quiet)
+    except (OSError, ValueError) as exc:
+        print(f'error: {args.scenario}: {exc}', file=sys.stderr)
+        return 2
+    text = json.dumps(metrics, indent=1)
+    if args.json:
+        pathlib.Path(args.json).write_text(text + '\n')
+    print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
