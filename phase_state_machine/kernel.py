@@ -132,24 +132,31 @@ class Kernel:
         self.kappa = eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + 2.0 * kmax
 
     def _rebuild_coupling(self) -> None:
-        """Recompute the entries of ρΔ∘(T + G) for the current (filtered) greediness."""
+        """Recompute the entries of ρΔ∘(T + G) for the current (filtered) greediness.
+
+        A gated entry ``v`` of a signed edge (sign σ) is active where ``σ s_i s_j >= 0``
+        (``s = sign(x)``), i.e. it equals ``v/2 + (σ v/2) s_i s_j`` wherever it matters (on the
+        planes ``x_i = 0`` or ``x_j = 0`` its contribution vanishes anyway). So the coupling is
+        ``M_avg + D∘(s sᵀ)`` and its product with ``y`` is ``M_avg y + s∘(D (s∘y))``.
+        """
         rows, cols, vals, edge = coupling_entries(self.model, self.g)
-        static = (edge < 0) & (vals != 0.0)
-        self.rows, self.cols, self.vals = rows[static], cols[static], vals[static]
         gated = edge >= 0
-        self.gated = bool(gated.any())
-        if self.gated:
-            gedges = np.unique(edge[gated])
-            local = np.searchsorted(gedges, edge[gated])
-            self.gsrc = self.model.src[gedges]
-            self.gdst = self.model.dst[gedges]
-            self.gsign = self.model.signs[gedges].astype(float)
-            self.grows, self.gcols = rows[gated], cols[gated]
-            self.gvals, self.gloc = vals[gated], local
+        sig = self.model.signs[np.maximum(edge, 0)].astype(float)
+        vals = np.where(gated, 0.5 * vals, vals)
+        keep = vals != 0.0
+        self.rows, self.cols, self.vals = rows[keep], cols[keep], vals[keep]
+        dmask = gated & (vals != 0.0)
+        self.gated = bool(dmask.any())
+        self.drows, self.dcols = rows[dmask], cols[dmask]
+        self.dvals = sig[dmask] * vals[dmask]
         if self.dense:
             m = self.rho0.copy()
             np.add.at(m, (self.rows, self.cols), self.vals)
             self.M = m
+            if self.gated:
+                d = np.zeros((self.n, self.n))
+                np.add.at(d, (self.drows, self.dcols), self.dvals)
+                self.D = d
         self._h = None
 
     def _rebuild_bias(self) -> None:
@@ -181,7 +188,10 @@ class Kernel:
             if self.bias_on:
                 self.h_bval = self.bval * h
         if self.gated:
-            self.h_gvals = self.gvals * h
+            if self.dense:
+                self.h_D = self.D * h
+            else:
+                self.h_dvals = self.dvals * h
 
     def _filter(self, h: float) -> None:
         """Advance the first-order low-pass of bias and greediness by ``h``."""
@@ -207,22 +217,26 @@ class Kernel:
             self._scale(h)
         y = x * x if self.gamma2 else np.abs(x) ** self.gamma
         if self.dense:
-            m = self.h_M @ y
+            m = self.h_M.dot(y)
         else:
             yb = y if self.unit_beta else y * self.inv_beta
             if self.uniform_alpha:
-                m = yb - (float(yb.sum()) + self.a0 * float(y @ self.inv_ab))
+                m = yb - (float(yb.sum()) + self.a0 * float(y.dot(self.inv_ab)))
                 m *= self.h_a0
             else:
                 m = self.h_alpha * (yb - float(yb.sum()))
-                m -= self.h_alpha2 * float(y @ self.inv_ab)
+                m -= self.h_alpha2 * float(y.dot(self.inv_ab))
             if self.rows.size:
                 m += np.bincount(self.rows, self.h_vals * y[self.cols], minlength=self.n)
         if self.gated:
-            gate = (x[self.gsrc] * x[self.gdst] * self.gsign) >= 0.0
-            w = self.h_gvals * gate[self.gloc]
-            w *= y[self.gcols]
-            m += np.bincount(self.grows, w, minlength=self.n)
+            sx = np.sign(x)
+            sy = sx * y
+            if self.dense:
+                sd = self.h_D.dot(sy)
+            else:
+                sd = np.bincount(self.drows, self.h_dvals * sy[self.dcols], minlength=self.n)
+            sd *= sx
+            m += sd
         m += self.h_alpha
         m *= x
         if self.eta_on:
@@ -231,7 +245,7 @@ class Kernel:
             ax = np.abs(x)
             q = ax * x
             if self.dense:
-                d = self.h_Bd @ q
+                d = self.h_Bd.dot(q)
             else:
                 d = np.bincount(self.bdst, self.h_bval * q[self.bsrc], minlength=self.n)
             if self.unit_beta:
@@ -242,7 +256,7 @@ class Kernel:
         if self.ensl_on:
             m += h * enslavement_term(x, self.model, self.phase_target, self.phase_gain)
         if self.limit != math.inf:
-            norm = math.sqrt(float(m @ m))
+            norm = math.sqrt(float(m.dot(m)))
             lim = self.limit * h
             if norm > lim:
                 m *= lim / norm

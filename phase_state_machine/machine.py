@@ -241,7 +241,7 @@ class PhaseStateMachine:
             x = self._x
             np.copyto(self._backup, x)
             self._kernel.advance(x, dt)
-            if not math.isfinite(float(x @ x)):
+            if not math.isfinite(x.dot(x)):
                 np.copyto(x, self._backup)
                 raise NumericalError(f'step at t={self._t}: the state would become non-finite; '
                                      f'state unchanged (inputs too large for dt?)')
