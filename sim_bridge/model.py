@@ -130,6 +130,8 @@ def robot_spec() -> mujoco.MjSpec:
     """
     spec = mujoco.MjSpec.from_string(_urdf_with_mujoco_compiler(panda_urdf_path()))
     spec.modelname = 'panda'
+    # the URDF's visual elements were dropped while parsing; keep the scene's visual-only geoms
+    spec.compiler.discardvisual = False
     spec.option.timestep = 0.001
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     for body in spec.bodies:
@@ -199,10 +201,10 @@ def _add_environment(spec: mujoco.MjSpec) -> None:
                     castshadow=True)
     world.add_light(name='fill', pos=[-1.0, 1.0, 2.0], dir=[0.5, -0.4, -1.0], diffuse=[0.35] * 3,
                     castshadow=False)
-    cam = world.add_camera(name='overview', pos=[0.55, -2.1, 0.85])
+    cam = world.add_camera(name='overview', pos=[0.45, -2.9, 1.25])
     cam.mode = mujoco.mjtCamLight.mjCAMLIGHT_TARGETBODY
     cam.targetbody = 'overview_target'
-    world.add_body(name='overview_target', pos=[0.60, 0.0, 0.05])
+    world.add_body(name='overview_target', pos=[0.55, 0.0, 0.0])
     spec.visual.global_.offwidth = 1920
     spec.visual.global_.offheight = 1080
 
@@ -219,15 +221,22 @@ def _add_object_and_person(spec: mujoco.MjSpec) -> None:
     skin = [0.93, 0.76, 0.62, 1.0]
     torso = world.add_body(name='person_torso', mocap=True, pos=PERSON_HOME,
                            quat=[0.0, 0.0, 0.0, 1.0])
-    parts = [
-        ('person_torso_geom', mujoco.mjtGeom.mjGEOM_CAPSULE, [0.15, 0.22, 0], [0, 0, 0],
-         [0.25, 0.4, 0.7, 1.0]),
-        ('person_head', mujoco.mjtGeom.mjGEOM_SPHERE, [0.11, 0, 0], [0, 0, 0.52], skin),
-        ('person_pelvis', mujoco.mjtGeom.mjGEOM_CAPSULE, [0.12, 0.12, 0], [0, 0, -0.45],
-         [0.2, 0.2, 0.3, 1.0]),
+    blue, dark = [0.25, 0.4, 0.7, 1.0], [0.2, 0.2, 0.3, 1.0]
+    capsule, sphere = mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE
+    parts = [  # in the torso frame: x forward (heading), y to the person's left, z up
+        ('person_torso_geom', capsule, [0.14, 0.16, 0], [0, 0, 0], None, blue),
+        ('person_head', sphere, [0.10, 0, 0], [0, 0, 0.43], None, skin),
+        ('person_pelvis', capsule, [0.12, 0.06, 0], [0, 0, -0.30], None, dark),
+        ('person_left_leg', capsule, [0.06, 0, 0], None, [0, 0.09, -0.35, 0, 0.09, -1.13], dark),
+        ('person_right_leg', capsule, [0.06, 0, 0], None, [0, -0.09, -0.35, 0, -0.09, -1.13],
+         dark),
     ]
-    for name, gtype, size, pos, rgba in parts:
-        part = torso.add_geom(name=name, type=gtype, size=size, pos=pos, rgba=rgba)
+    for name, gtype, size, pos, fromto, rgba in parts:
+        part = torso.add_geom(name=name, type=gtype, size=size, rgba=rgba)
+        if fromto is None:
+            part.pos = pos
+        else:
+            part.fromto = fromto
         part.contype, part.conaffinity = _NONE
     for side, sign in (('left', -1.0), ('right', 1.0)):
         # yaw = pi faces the robot; the person's left is the heading rotated by +90 degrees

@@ -225,7 +225,7 @@ class HandoverSim:
         clamped = float(np.clip(value, 0.0, scene_model.FINGER_MAX))
         self.data.ctrl[self._act_grip] = clamped
         self._grip_cmd = clamped
-        return clamped != value
+        return bool(clamped != value)
 
     def hold(self) -> None:
         """Hold the current arm pose (position target = measured joints, no feed-forward)."""
