@@ -6,7 +6,8 @@ Model (see ``docs/psm_core.md`` and ``psm-math.md``)::
     M = ρ0 + ρΔ ∘ (T + G)
     ρ0 = (α ⊗ β⁻¹) ∘ (I − 11ᵀ − α ⊗ α⁻¹),  ρΔ = (α ∘ (1 + ν⁻¹)) ⊗ β⁻¹
     G = T∘Gf − (T∘Gf)ᵀ − C∘Gc,  Gf[j, i] = clip((g_j − 1)/2, −1, 0),  Gc[j, k] = (g_k − 1)/2
-    δ̇_j = Σ_i B[j, i] · (1 − |x_j|/β_j) · |x_i| x_i / β_i²
+    δ̇_j = Σ_i B[j, i] · (1 − |x_j|/β_j) · |x_i| x_i / β_i²                  (B[j, i] > 0)
+    δ̇_j = Σ_i B[j, i] · (x_i/β_i)² · clip(2 α_j x_j / |B[j, i]|, −1, 1)        (B[j, i] < 0)
     η = 2^(Σ Λ̂ ∘ A)   (Λ̂: Λ normalised to sum 1)
 
 ``e`` is the phase-enslavement term (:func:`enslavement_term`). Bidirectional pairs use signed
@@ -152,11 +153,27 @@ def edge_gates(x: np.ndarray, model: Model) -> np.ndarray:
 
 
 def bias_term(x: np.ndarray, model: Model, bias: np.ndarray) -> np.ndarray:
-    """Return ``δ̇_j = Σ_i B[j, i] (1 − |x_j|/β_j) |x_i| x_i / β_i²`` (signed edges flip sign)."""
+    """Return the bias velocity δ̇, shape (n,).
+
+    A positive ``B[j, i]`` pushes towards ``j`` at full strength at the saddle ``i``:
+    ``δ̇_j = B (1 − |x_j|/β_j) |x_i| x_i / β_i²`` (a signed edge pushes with its sign). A negative
+    one *avoids* ``j``: a bounded push towards ``x_j = 0``,
+    ``δ̇_j = B (x_i/β_i)² clip(2 α_j x_j / |B|, −1, 1)``, that holds ``x_j`` at 0 (net rate
+    ``−α_j``) while ``|x_j| < |B|/α_j``. (Pushing ``x_j`` negative would not avoid ``j``:
+    ``−e_j`` is a saddle of the same state.) Both forms vanish continuously as ``B -> 0``.
+    """
     ax = np.abs(x)
     src, dst = model.src, model.dst
-    q = bias * model.bias_signs * ax[src] * x[src] / model.beta[src] ** 2
-    return np.bincount(dst, q, minlength=model.n) * (1.0 - ax / model.beta)
+    pos = np.where(bias > 0.0, bias, 0.0)
+    q = pos * model.bias_signs * ax[src] * x[src] / model.beta[src] ** 2
+    out = np.bincount(dst, q, minlength=model.n) * (1.0 - ax / model.beta)
+    neg = np.flatnonzero(bias < 0.0)
+    if neg.size:
+        i, j = src[neg], dst[neg]
+        b = bias[neg]
+        w = b * (x[i] / model.beta[i]) ** 2 * np.clip(2.0 * model.alpha[j] * x[j] / -b, -1.0, 1.0)
+        out += np.bincount(j, w, minlength=model.n)
+    return out
 
 
 def speed_factor(x: np.ndarray, model: Model, speed_edges: np.ndarray,

@@ -129,7 +129,10 @@ class Kernel:
         if self.b.size:
             bmax = max(float(np.max(np.abs(self.b))), float(np.max(np.abs(self.b_target))))
         kmax = float(np.max(np.abs(self.phase_gain))) if self.phase_gain.size else 0.0
-        self.kappa = eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + 2.0 * kmax
+        avoid = 2.0 * self.alpha_max if (np.any(self.b < 0.0) or np.any(self.b_target < 0.0)) \
+            else 0.0
+        self.kappa = eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + \
+            2.0 * kmax + avoid
 
     def _rebuild_coupling(self) -> None:
         """Recompute the entries of ρΔ∘(T + G) for the current (filtered) greediness.
@@ -160,17 +163,23 @@ class Kernel:
         self._h = None
 
     def _rebuild_bias(self) -> None:
-        """Recompute the active bias entries (per edge, signed, β-normalised)."""
-        on = np.flatnonzero(self.b)
-        self.bias_on = on.size > 0
-        src = self.model.src[on]
+        """Recompute the active bias entries: positive (push) and negative (avoid) ones."""
+        pos = np.flatnonzero(self.b > 0.0)
+        self.bias_on = pos.size > 0
+        src = self.model.src[pos]
         self.bsrc = src
-        self.bdst = self.model.dst[on]
-        self.bval = self.b[on] * self.bias_sign[on] * (self.inv_beta[src] ** 2)
+        self.bdst = self.model.dst[pos]
+        self.bval = self.b[pos] * self.bias_sign[pos] * (self.inv_beta[src] ** 2)
         if self.dense:
             bd = np.zeros((self.n, self.n))
             np.add.at(bd, (self.bdst, self.bsrc), self.bval)
             self.Bd = bd
+        neg = np.flatnonzero(self.b < 0.0)
+        self.avoid_on = neg.size > 0
+        self.nsrc = self.model.src[neg]
+        self.ndst = self.model.dst[neg]
+        self.nval = self.b[neg] * self.inv_beta[self.nsrc] ** 2
+        self.nscale = 2.0 * self.alpha[self.ndst] / -self.b[neg]
         self._h = None
 
     def _scale(self, h: float) -> None:
@@ -187,6 +196,8 @@ class Kernel:
             self.h_vals = self.vals * h
             if self.bias_on:
                 self.h_bval = self.bval * h
+        if self.avoid_on:
+            self.h_nval = self.nval * h
         if self.gated:
             if self.dense:
                 self.h_D = self.D * h
@@ -253,6 +264,11 @@ class Kernel:
             else:
                 d *= 1.0 - ax * self.inv_beta
             m += d
+        if self.avoid_on:
+            xi = x[self.nsrc]
+            w = np.clip(self.nscale * x[self.ndst], -1.0, 1.0)
+            w *= self.h_nval * xi * xi
+            m += np.bincount(self.ndst, w, minlength=self.n)
         if self.ensl_on:
             m += h * enslavement_term(x, self.model, self.phase_target, self.phase_gain)
         if self.limit != math.inf:

@@ -49,11 +49,15 @@ def dense_rhs(x: np.ndarray, graph: Graph, alpha: np.ndarray, beta: np.ndarray,
     if speed is not None:
         lam = dense_activations(x, t)
         eta = 2.0 ** float(np.sum(lam / lam.sum() * speed))
-    b = bias.copy()
+    b = bias
+    bp = np.where(b > 0.0, b, 0.0)
     for e in np.flatnonzero(signs < 0):
-        b[graph.dst[e], graph.src[e]] *= -1.0
+        bp[graph.dst[e], graph.src[e]] *= -1.0
     ax = np.abs(x)
-    delta = (b @ (ax * x / beta ** 2)) * (1.0 - ax / beta)
+    delta = (bp @ (ax * x / beta ** 2)) * (1.0 - ax / beta)
+    for j, i in np.argwhere(b < 0.0):
+        delta[j] += b[j, i] * (x[i] / beta[i]) ** 2 * np.clip(
+            2.0 * alpha[j] * x[j] / -b[j, i], -1.0, 1.0)
     return eta * x * (alpha + m @ (ax ** gamma)) + delta
 
 
