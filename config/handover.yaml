@@ -29,20 +29,21 @@ speed: {}
 # Syntax: numbers, names, + - *, parentheses, min(...), max(...), clip(x, lo, hi).
 mapping:
   gains:
-    b_start: 0.02       # home -> at_object -> holding: pick the object up on start
-    b_hesitant: 0.004   # ready, no hand out: small bias to both offers
+    b_start: 0.02       # home -> at_object: go for the object on start
+    b_grasp: 0.001      # at_object -> holding: grasp and lift once at the object
+    b_hesitant: 0.002   # ready, no hand out: small bias to both offers
     b_reach: 0.3        # a hand out: bias to that side
     b_release: 0.3      # hand at the TCP while offering: release and retract
     b_abort: 0.2        # not ready after a completed reach: back to holding
     b_switch: 0.2       # the other hand out after a completed reach: back to holding
     g_abort: -2.0       # not ready: reverse and balance (abort, keep the object)
-    g_hesitant: 0.75    # ready, no hand out: reluctant, mixes, invites the person to lead
+    g_hesitant: 0.0     # ready, no hand out: halts, creeps on the bias (invites the person)
     g_decisive: 6.5     # this hand out, the other not
     g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
     g_both: 8.0         # both hands out: choose swiftly
   bias:
     home->at_object: b_start
-    at_object->holding: b_start
+    at_object->holding: b_grasp
     holding->offer_left: readiness * (b_hesitant + b_reach * extension_left)
     holding->offer_right: readiness * (b_hesitant + b_reach * extension_right)
     offer_left->home: b_release * contact_left
@@ -70,10 +71,14 @@ mapping:
   bias_range: [-1.0, 1.0]
   greediness_range: [-5.0, 20.0]
 
-# Task bookkeeping done by the runner (not the PSM): after max_handovers completed handovers
-# (a release state -> home finished) the start biases are forced to 0 and the robot stays home.
+# Task bookkeeping done by the runner (not the PSM): a handover counts once a release
+# transition (release state -> home) dominates past count_phase; after max_handovers the start
+# biases are forced to 0 and the greediness of their targets to done_greediness (-1 reverses a
+# departure already under way), so the robot stays home.
 handover:
   max_handovers: 1
   home: home
   release_states: [offer_left, offer_right]
   start_transitions: [home->at_object]
+  count_phase: 0.5
+  done_greediness: -1.0

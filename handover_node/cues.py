@@ -60,6 +60,7 @@ def heading_xy(quat_xyzw: Sequence[float]) -> Optional[Tuple[float, float]]:
     ----------
     quat_xyzw : sequence of 4 float
         Unit quaternion (x, y, z, w) of the body in the base frame.
+
     """
     x, y, z, w = (float(v) for v in quat_xyzw)
     fx = 1.0 - 2.0 * (y * y + z * z)
@@ -164,6 +165,7 @@ class CueEstimator:
     ----------
     config : CueConfig
         Thresholds; replace at run time with :meth:`set_config`.
+
     """
 
     def __init__(self, config: Optional[CueConfig] = None) -> None:
@@ -194,6 +196,7 @@ class CueEstimator:
             Time of the pose (s), on the same clock as ``now`` in :meth:`cues`.
         frame_id : str or None
             The message frame; None skips the frame check.
+
         """
         if which not in self._samples:
             raise ValueError(f'which: expected one of {INPUTS}, got {which!r}')
@@ -212,7 +215,7 @@ class CueEstimator:
         return None
 
     def age(self, which: str, now: float) -> float:
-        """Return the age (s) of the last accepted pose of ``which``; inf if none (never < 0)."""
+        """Return the age in seconds of the last accepted pose of ``which``; inf if none."""
         sample = self._samples[which]
         if sample is None:
             return math.inf
@@ -225,7 +228,7 @@ class CueEstimator:
                                 self.age(which, now))
 
     def cues(self, now: float) -> Dict[str, float]:
-        """Return all cues (``CUE_NAMES`` order) at time ``now`` (s)."""
+        """Return all cues, in ``CUE_NAMES`` order, at time ``now`` in seconds."""
         c = self.config
         out = dict.fromkeys(CUE_NAMES, 0.0)
         torso = self._samples['torso']

@@ -197,6 +197,7 @@ def compile_expression(expr: object, names: Sequence[str], field: str) -> Tuple[
     ------
     MappingError
         Naming ``field`` on a syntax error, an unknown name or a non-finite constant.
+
     """
     if isinstance(expr, bool):
         raise MappingError(f'{field}: expected a number or an expression string, got {expr!r}')
@@ -237,6 +238,7 @@ class CueMapping:
         The ``mapping:`` block: ``gains`` (name -> number), ``bias`` ('from->to' -> expr),
         ``greediness`` (state -> expr), optional ``default_greediness``, ``bias_range``,
         ``greediness_range``.
+
     """
 
     def __init__(self, states: Sequence[str], transitions: Sequence[Tuple[str, str]],

@@ -1,0 +1,326 @@
+"""The handover decision core: cues -> mapping -> phase-state machine, ROS-free and deterministic.
+
+:class:`HandoverPSM` is shared by ``psm_node`` (live, over DDS) and the lock-step evaluation
+runner: poses go in with :meth:`HandoverPSM.update_pose` / :meth:`HandoverPSM.update_tcp`, and
+:meth:`HandoverPSM.tick` advances the PSM by ``dt`` and returns a :class:`PSMOutputs` snapshot.
+Stale perception needs no special path: a stale input fades the readiness to 0, and the mapping
+turns "not ready" into an abort (offer biases 0, negative greediness). The runner counts
+completed handovers (a release transition ``offer_* -> home`` dominant past ``count_phase``) and,
+after ``max_handovers``, forces the start biases to 0 and the greediness of their targets to
+``done_greediness`` (-1: any started departure reverses) so the robot stays home.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+import yaml
+
+from handover_node.cues import CUE_NAMES, CueConfig, CueEstimator
+from handover_node.mapping import CueMapping, MappingError
+
+__all__ = ['ConfigError', 'HandoverConfig', 'PSMOutputs', 'HandoverPSM', 'BEHAVIOURS',
+           'load_handover_config', 'default_handover_file']
+
+BEHAVIOURS = {'psm': 'continuous', 'fsm': 'hybrid'}
+
+
+class ConfigError(ValueError):
+    """A malformed handover configuration; the message names the field."""
+
+
+def default_handover_file() -> pathlib.Path:
+    """Return the installed ``config/handover.yaml``, else the one of the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = pathlib.Path(get_package_share_directory('psm_handover')) / 'config'
+        if (path / 'handover.yaml').is_file():
+            return path / 'handover.yaml'
+    except Exception:  # noqa: BLE001 - no ament index (plain venv): use the source tree
+        pass
+    return pathlib.Path(__file__).resolve().parents[1] / 'config' / 'handover.yaml'
+
+
+@dataclasses.dataclass(frozen=True)
+class HandoverConfig:
+    """The contents of ``handover.yaml``: graph, PSM parameters, speeds, mapping, bookkeeping."""
+
+    graph: Mapping[str, Any]
+    psm: Mapping[str, Any]
+    mapping: Mapping[str, Any]
+    speed: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+    max_handovers: int = 1
+    home: str = 'home'
+    release_states: Tuple[str, ...] = ('offer_left', 'offer_right')
+    start_transitions: Tuple[str, ...] = ('home->at_object',)
+    count_phase: float = 0.5
+    done_greediness: float = -1.0
+
+    def __post_init__(self) -> None:
+        """Validate the types of the blocks; the graph and mapping are checked when built."""
+        for name in ('graph', 'psm', 'mapping', 'speed'):
+            if not isinstance(getattr(self, name), Mapping):
+                raise ConfigError(f'{name}: expected a mapping, got '
+                                  f'{type(getattr(self, name)).__name__}')
+        if (isinstance(self.max_handovers, bool) or not isinstance(self.max_handovers, int)
+                or self.max_handovers < 0):
+            raise ConfigError('handover.max_handovers: expected an integer >= 0, got '
+                              f'{self.max_handovers!r}')
+        if (isinstance(self.count_phase, bool) or not isinstance(self.count_phase, (int, float))
+                or not 0.0 < self.count_phase < 1.0):
+            raise ConfigError('handover.count_phase: expected a number in (0, 1), got '
+                              f'{self.count_phase!r}')
+        if (isinstance(self.done_greediness, bool)
+                or not isinstance(self.done_greediness, (int, float))
+                or not math.isfinite(self.done_greediness)):
+            raise ConfigError('handover.done_greediness: expected a finite number, got '
+                              f'{self.done_greediness!r}')
+        for name in ('release_states', 'start_transitions'):
+            value = getattr(self, name)
+            if isinstance(value, str) or not all(isinstance(v, str) for v in value):
+                raise ConfigError(f'handover.{name}: expected a list of names, got {value!r}')
+            object.__setattr__(self, name, tuple(value))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> 'HandoverConfig':
+        """Build from the parsed YAML document; unknown keys are errors naming the key."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f'(top level): expected a mapping, got {type(data).__name__}')
+        known = {'graph', 'psm', 'mapping', 'speed', 'handover'}
+        for key in data:
+            if key not in known:
+                raise ConfigError(f'{key}: unknown top-level key (known: '
+                                  f'{", ".join(sorted(known))})')
+        for key in ('graph', 'mapping'):
+            if key not in data:
+                raise ConfigError(f'{key}: missing')
+        book = data.get('handover') or {}
+        if not isinstance(book, Mapping):
+            raise ConfigError('handover: expected a mapping')
+        allowed = {'max_handovers', 'home', 'release_states', 'start_transitions', 'count_phase',
+                   'done_greediness'}
+        for key in book:
+            if key not in allowed:
+                raise ConfigError(f'handover.{key}: unknown key (known: '
+                                  f'{", ".join(sorted(allowed))})')
+        return cls(graph=data['graph'], psm=data.get('psm') or {}, mapping=data['mapping'],
+                   speed=data.get('speed') or {}, **dict(book))
+
+
+def load_handover_config(path: str | pathlib.Path) -> HandoverConfig:
+    """Read and validate a handover YAML file; ConfigError names the file and the field."""
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read ({exc.strerror})') from exc
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: invalid YAML: {exc}') from exc
+    try:
+        return HandoverConfig.from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f'{path}: {exc}') from exc
+
+
+@dataclasses.dataclass(frozen=True)
+class PSMOutputs:
+    """One tick's snapshot (arrays are copies; edge arrays in graph edge order)."""
+
+    t: float
+    now: float
+    cues: np.ndarray
+    bias: np.ndarray
+    greediness: np.ndarray
+    activations: np.ndarray
+    phases: np.ndarray
+    phase_velocities: np.ndarray
+    edge_activations: np.ndarray
+    edge_phases: np.ndarray
+    edge_phase_velocities: np.ndarray
+    state_activations: np.ndarray
+    dominant: Tuple[str, str, float, Optional[float]]
+    handovers: int
+    last_handover: Optional[str]
+
+
+class HandoverPSM:
+    """Cue estimator + cue mapping + phase-state machine + handover bookkeeping.
+
+    Parameters
+    ----------
+    config : HandoverConfig
+        Graph, PSM parameters, mapping.
+    cue_config : CueConfig, optional
+        Cue thresholds (defaults of :class:`CueConfig`).
+    behaviour : str
+        ``'psm'`` (continuous phase-state machine) or ``'fsm'`` (the core's hybrid mode: instant,
+        irreversible switching; the discrete baseline).
+    max_dt : float
+        Longer ticks (s) are clipped to this (a paused clock must not jump the dynamics).
+
+    """
+
+    def __init__(self, config: HandoverConfig, cue_config: Optional[CueConfig] = None,
+                 behaviour: str = 'psm', max_dt: float = 0.1) -> None:
+        """Build the graph, the PSM and the mapping; ConfigError names the failing field."""
+        from phase_state_machine import Graph, PSMParams, PhaseStateMachine
+        if behaviour not in BEHAVIOURS:
+            raise ConfigError(f'behaviour: expected one of {sorted(BEHAVIOURS)}, got '
+                              f'{behaviour!r}')
+        if not (math.isfinite(max_dt) and max_dt > 0.0):
+            raise ConfigError(f'max_dt: expected a positive number, got {max_dt!r}')
+        self.config = config
+        self.behaviour = behaviour
+        self.max_dt = float(max_dt)
+        try:
+            self.graph = Graph.from_dict(dict(config.graph))
+        except (ValueError, TypeError, KeyError) as exc:
+            raise ConfigError(f'graph: {exc}') from exc
+        try:
+            self.params = PSMParams.from_dict(dict(config.psm))
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(f'psm: {exc}') from exc
+        self.states = list(self.graph.states)
+        self.transitions = [tuple(t) for t in self.graph.transitions]
+        self.edge_names = [f'{a}->{b}' for a, b in self.transitions]
+        for name, value in (('home', [config.home]), ('release_states', config.release_states)):
+            for state in value:
+                if state not in self.states:
+                    raise ConfigError(f'handover.{name}: unknown state {state!r} (graph has: '
+                                      f'{", ".join(self.states)})')
+        self._start_edges = []
+        for edge in config.start_transitions:
+            if edge not in self.edge_names:
+                raise ConfigError(f'handover.start_transitions: unknown transition {edge!r} '
+                                  f'(graph has: {", ".join(self.edge_names)})')
+            self._start_edges.append(self.edge_names.index(edge))
+        self._start_targets = [self.states.index(self.transitions[k][1])
+                               for k in self._start_edges]
+        try:
+            self.mapping = CueMapping(self.states, self.transitions, CUE_NAMES, config.mapping)
+        except MappingError as exc:
+            raise ConfigError(str(exc)) from exc
+        self.psm = PhaseStateMachine(self.graph, self.params, initial=config.home,
+                                     mode=BEHAVIOURS[behaviour])
+        if config.speed:
+            try:
+                self.psm.set_speed(dict(config.speed))
+            except (ValueError, TypeError, KeyError) as exc:
+                raise ConfigError(f'speed: {exc}') from exc
+        self.cue_estimator = CueEstimator(cue_config)
+        # B[j, i] for edge k = (i -> j)
+        n = len(self.states)
+        self._succ = np.array([self.states.index(b) for _, b in self.transitions], dtype=int)
+        self._pred = np.array([self.states.index(a) for a, _ in self.transitions], dtype=int)
+        self._bias_matrix = np.zeros((n, n))
+        self._diag = np.arange(n)
+        self._last_bias: Optional[np.ndarray] = None
+        self._inputs_key: Optional[tuple] = None
+        self._inputs_value: Tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._last_greed: Optional[np.ndarray] = None
+        self._release_edges = {f'{s}->{config.home}': s for s in config.release_states
+                               if f'{s}->{config.home}' in self.edge_names}
+        self._counting = False
+        self.handovers = 0
+        self.last_handover: Optional[str] = None
+        self.now: Optional[float] = None
+
+    # --- inputs -------------------------------------------------------------------------------
+    def update_pose(self, which: str, pos: Sequence[float], quat_xyzw: Sequence[float],
+                    stamp: float, frame_id: Optional[str] = None) -> Optional[str]:
+        """Offer a body pose; return the rejection reason or None if accepted.
+
+        ``which`` is ``'torso'``, ``'left_hand'`` or ``'right_hand'``.
+        """
+        if which not in ('torso', 'left_hand', 'right_hand'):
+            raise ValueError(f"which: expected 'torso', 'left_hand' or 'right_hand', got "
+                             f'{which!r}')
+        return self.cue_estimator.update(which, pos, quat_xyzw, stamp, frame_id)
+
+    def update_tcp(self, pos: Sequence[float], stamp: float, frame_id: Optional[str] = None,
+                   quat_xyzw: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> Optional[str]:
+        """Offer the robot TCP position; return the rejection reason or None if accepted."""
+        return self.cue_estimator.update('tcp', pos, quat_xyzw, stamp, frame_id)
+
+    def set_cue_config(self, cue_config: CueConfig) -> None:
+        """Replace the cue thresholds (run-time parameter change)."""
+        self.cue_estimator.set_config(cue_config)
+
+    def set_gain(self, name: str, value: float) -> None:
+        """Set one mapping gain (run-time parameter change); MappingError for a bad one."""
+        self.mapping.set_gain(name, value)
+
+    # --- stepping -----------------------------------------------------------------------------
+    def inputs(self, now: float) -> Tuple[Dict[str, float], np.ndarray, np.ndarray]:
+        """Return ``(cues, bias per edge, greediness per state)`` at time ``now`` (s)."""
+        cues = self.cue_estimator.cues(now)
+        key = (tuple(cues.values()), tuple(self.mapping.gains.values()))
+        if key != self._inputs_key:
+            self._inputs_key = key
+            self._inputs_value = self.mapping.evaluate(cues)
+        bias, greed = (v.copy() for v in self._inputs_value)
+        if self.handovers >= self.config.max_handovers:
+            bias[self._start_edges] = 0.0
+            greed[self._start_targets] = self.config.done_greediness
+        return cues, bias, greed
+
+    def tick(self, now: float, dt: float) -> PSMOutputs:
+        """Compute the cues at ``now``, map them to B and g, advance the PSM by ``dt`` (s).
+
+        ``dt`` is clipped to ``[0, max_dt]``; a non-positive ``dt`` only refreshes the inputs.
+        """
+        if not (math.isfinite(now) and math.isfinite(dt)):
+            raise ValueError(f'now/dt: expected finite numbers, got {now!r}, {dt!r}')
+        self.now = float(now)
+        cues, bias, greed = self.inputs(now)
+        if self._last_bias is None or not np.array_equal(bias, self._last_bias):
+            self._bias_matrix[self._succ, self._pred] = bias
+            self.psm.set_bias(self._bias_matrix)
+            self._last_bias = bias
+        if self._last_greed is None or not np.array_equal(greed, self._last_greed):
+            self.psm.set_greediness(greed)
+            self._last_greed = greed
+        dt = min(float(dt), self.max_dt)
+        if dt > 0.0:
+            self.psm.step(dt)
+        psm = self.psm
+        lam = psm.edge_activations
+        phi = psm.edge_phases
+        dphi = psm.edge_phase_velocities
+        st = psm.state_activations
+        n = len(self.states)
+        act = np.zeros((n, n))
+        act[self._succ, self._pred] = lam
+        act[self._diag, self._diag] = st
+        phases = np.zeros((n, n))
+        phases[self._succ, self._pred] = phi
+        vel = np.zeros((n, n))
+        vel[self._succ, self._pred] = dphi
+        i = int(np.argmax(st))
+        if lam.size and float(lam.max()) > float(st[i]):
+            e = int(np.argmax(lam))
+            dominant = ('transition', self.edge_names[e], float(lam[e]), float(phi[e]))
+        else:
+            dominant = ('state', self.states[i], float(st[i]), None)
+        self._count(dominant)
+        return PSMOutputs(
+            t=float(psm.t), now=float(now),
+            cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias, greediness=greed,
+            activations=act, phases=phases, phase_velocities=vel, edge_activations=lam,
+            edge_phases=phi, edge_phase_velocities=dphi, state_activations=st,
+            dominant=dominant, handovers=self.handovers, last_handover=self.last_handover)
+
+    def _count(self, dominant: Sequence[Any]) -> None:
+        """Count a handover once per run of a dominant release transition past count_phase."""
+        kind, name, _, phase = dominant
+        if kind == 'transition' and name in self._release_edges:
+            if not self._counting and phase is not None and phase >= self.config.count_phase:
+                self._counting = True
+                self.handovers += 1
+                self.last_handover = self._release_edges[name]
+        else:
+            self._counting = False
