@@ -1,5 +1,4 @@
-"""
-``psm-bag-play``: play a rosbag2 bag (MCAP or sqlite3) over rclpy with the recorded timing.
+"""``psm-bag-play``: play a rosbag2 bag (MCAP or sqlite3) over rclpy with the recorded timing.
 
 Messages are published as the raw CDR bytes read from the bag (``publish(bytes)``), on publishers
 of the message classes imported from ``<package>.msg``, with the QoS offered when the bag was
@@ -74,8 +73,7 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 class BagPlayer:
-    """
-    Plays one bag on a node; `play_once` paces messages by bag time / rate on the wall clock.
+    """Plays one bag on a node; `play_once` paces messages by bag time / rate on the wall clock.
 
     The published ``/clock`` is monotonic: with ``--loop`` every pass adds the bag duration (plus
     one clock period) to the clock so simulated time never jumps back.

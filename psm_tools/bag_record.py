@@ -1,5 +1,4 @@
-"""
-``psm-bag-record``: record topics from raw rclpy subscriptions into an MCAP rosbag2 bag.
+"""``psm-bag-record``: record topics from raw rclpy subscriptions into an MCAP rosbag2 bag.
 
 Types are discovered from the ROS graph (the recorder waits for each topic's publishers), the
 CDR bytes are written untouched with rosbags' Writer (metadata version 9, what rosbag2 Jazzy
@@ -56,8 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def subscription_qos(publisher_profiles: Sequence[Any], depth: int = 100) -> QoSProfile:
-    """
-    Return a subscription QoS compatible with every offered publisher QoS.
+    """Return a subscription QoS compatible with every offered publisher QoS.
 
     Best effort if any publisher is best effort, else reliable; transient local if every
     publisher is transient local, else volatile; keep last depth.
@@ -72,8 +70,7 @@ def subscription_qos(publisher_profiles: Sequence[Any], depth: int = 100) -> QoS
 
 
 class BagRecorder:
-    """
-    Subscribes (raw) to topics as they appear and writes every message into a rosbags Writer.
+    """Subscribes (raw) to topics as they appear and writes every message into a rosbags Writer.
 
     Parameters
     ----------

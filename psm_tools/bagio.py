@@ -1,5 +1,4 @@
-"""
-Shared rosbag2 helpers (rosbags, typestore ``Stores.ROS2_JAZZY``): read, write, compare, QoS.
+"""Shared rosbag2 helpers (rosbags, typestore ``Stores.ROS2_JAZZY``): read, write, compare, QoS.
 
 Used by ``psm-bag-play``, ``psm-bag-record``, the tests and the plots.  rclpy is imported only by
 the QoS converters and `ros_message_class`.
@@ -48,8 +47,7 @@ def _check_bag(bag_dir: str | pathlib.Path) -> pathlib.Path:
 
 def read_raw(bag_dir: str | pathlib.Path, topics: Optional[Sequence[str]] = None
              ) -> Iterator[tuple[Any, int, bytes]]:
-    """
-    Yield ``(connection, t_ns, cdr_bytes)`` in bag-time order.
+    """Yield ``(connection, t_ns, cdr_bytes)`` in bag-time order.
 
     Parameters
     ----------
@@ -74,8 +72,7 @@ def read_messages(bag_dir: str | pathlib.Path, topics: Optional[Sequence[str]] =
 
 
 def bag_info(bag_dir: str | pathlib.Path) -> dict[str, Any]:
-    """
-    Summarise a bag.
+    """Summarise a bag.
 
     Returns
     -------
@@ -111,8 +108,7 @@ def _metadata(path: pathlib.Path) -> dict[str, Any]:
 
 def write_bag(bag_dir: str | pathlib.Path, items: Iterable[tuple[str, str, int, Any]],
               qos: Optional[dict[str, Sequence[Qos]]] = None, storage: str = 'mcap') -> None:
-    """
-    Write deserialised messages into a new bag (fixtures, synthetic data).
+    """Write deserialised messages into a new bag (fixtures, synthetic data).
 
     Parameters
     ----------
@@ -188,8 +184,7 @@ def stamp_ns(msg: Any) -> int:
 
 
 def ros_message_class(msgtype: str) -> type:
-    """
-    Return the rclpy message class of a type name like ``'std_msgs/msg/String'``.
+    """Return the rclpy message class of a type name like ``'std_msgs/msg/String'``.
 
     Raises
     ------
@@ -229,8 +224,7 @@ def rclpy_qos_to_bag(profile: Any) -> Qos:
 
 
 def bag_qos_to_rclpy(qos: Optional[Qos], default_depth: int = 10) -> Any:
-    """
-    Return an rclpy QoSProfile for republishing what a bag recorded with the offered QoS qos.
+    """Return an rclpy QoSProfile for republishing what a bag recorded with the offered QoS qos.
 
     Reliability and durability are kept when known (else reliable, volatile); history is keep
     last with the recorded depth (at least default_depth). Deadlines and lifespans are dropped.

@@ -1,5 +1,4 @@
-"""
-Node subprocesses for tests and the bringup: start, wait until ready, stop cleanly, keep output.
+"""Node subprocesses for tests and the bringup: start, wait until ready, stop cleanly, keep output.
 
 A `NodeProcess` runs one command (usually ``python -m package.module --ros-args ...``) in its own
 process group with the caller's environment plus overrides, merges stdout and stderr into one
@@ -31,8 +30,7 @@ def python_module_cmd(module: str, *args: str) -> list[str]:
 
 
 class NodeProcess:
-    """
-    One subprocess with collected output and a clean stop.
+    """One subprocess with collected output and a clean stop.
 
     Parameters
     ----------
@@ -116,8 +114,7 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def wait_for_output(self, pattern: str, timeout: float, period: float = 0.05) -> bool:
-        """
-        Wait until an output line matches the regular expression pattern.
+        """Wait until an output line matches the regular expression pattern.
 
         Returns False on timeout or if the process exits without printing it.
         """
@@ -156,8 +153,7 @@ class NodeProcess:
             pass
 
     def stop(self, timeout: float = 5.0, group: bool = False) -> int:
-        """
-        Stop the process: SIGINT, then SIGTERM, then SIGKILL, waiting up to timeout after each.
+        """Stop the process: SIGINT, then SIGTERM, then SIGKILL, waiting up to timeout after each.
 
         Parameters
         ----------

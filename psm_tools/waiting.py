@@ -17,8 +17,7 @@ class WaitTimeout(TimeoutError):
 def wait_for(predicate: Callable[[], T], timeout: float, period: float = 0.05,
              on_poll: Optional[Callable[[], None]] = None,
              raise_on_timeout: bool = False, what: str = 'condition') -> T:
-    """
-    Poll predicate until it returns a truthy value or timeout seconds have passed.
+    """Poll predicate until it returns a truthy value or timeout seconds have passed.
 
     The predicate is evaluated first immediately, then every `period` seconds, and once more at
     the deadline, so a condition that becomes true just before the deadline is still seen. The

@@ -1,5 +1,4 @@
-"""
-The scripted person: scenario files, the keyframe timeline and the body model (numpy only).
+"""The scripted person: scenario files, the keyframe timeline and the body model (numpy only).
 
 A scenario (schema fixed in issue 6, see ``docs/interfaces.md``) describes a person standing in
 front of the robot: the torso position and heading and the extension of each hand over time, as
@@ -66,8 +65,7 @@ def _no_unknown(field: str, data: Mapping[str, Any], allowed: Sequence[str]) -> 
 
 @dataclasses.dataclass(frozen=True)
 class PersonStart:
-    """
-    Torso pose at t = 0 in the robot base frame.
+    """Torso pose at t = 0 in the robot base frame.
 
     Attributes
     ----------
@@ -90,8 +88,7 @@ class PersonStart:
 
 @dataclasses.dataclass(frozen=True)
 class Keyframe:
-    """
-    One timeline keyframe; a value left as None holds the previous keyframe's value.
+    """One timeline keyframe; a value left as None holds the previous keyframe's value.
 
     Attributes
     ----------
@@ -130,8 +127,7 @@ class Keyframe:
 
 @dataclasses.dataclass(frozen=True)
 class Perception:
-    """
-    How the person is perceived.
+    """How the person is perceived.
 
     Attributes
     ----------
@@ -175,8 +171,7 @@ class Perception:
 
 @dataclasses.dataclass(frozen=True)
 class Scenario:
-    """
-    A scripted person: who stands where, which hand comes out when, how it is perceived.
+    """A scripted person: who stands where, which hand comes out when, how it is perceived.
 
     Attributes
     ----------
@@ -244,13 +239,12 @@ class Scenario:
 
     @property
     def outcome(self) -> Optional[str]:
-        """Return the expected outcome (``expect.outcome``) or None."""
+        """Return ``expect.outcome``, the expected outcome, or None."""
         return self.expect.get('outcome')
 
 
 def _resolve(start: PersonStart, frames: Sequence[Keyframe]) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Resolve omitted keyframe values (hold the previous value) into a dense table.
+    """Resolve omitted keyframe values (hold the previous value) into a dense table.
 
     Returns
     -------
@@ -276,8 +270,7 @@ def _resolve(start: PersonStart, frames: Sequence[Keyframe]) -> tuple[np.ndarray
 
 
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
-    """
-    Build a Scenario from the parsed YAML mapping (issue-6 schema).
+    """Build a Scenario from the parsed YAML mapping (issue-6 schema).
 
     Raises
     ------
@@ -317,8 +310,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
 
 
 def load_scenario(path: str | pathlib.Path) -> Scenario:
-    """
-    Load and validate a scenario YAML file.
+    """Load and validate a scenario YAML file.
 
     Raises
     ------
@@ -340,8 +332,7 @@ def load_scenario(path: str | pathlib.Path) -> Scenario:
 
 @dataclasses.dataclass(frozen=True)
 class PersonState:
-    """
-    The interpolated person at one instant.
+    """The interpolated person at one instant.
 
     Attributes
     ----------
@@ -374,8 +365,7 @@ def yaw_to_quat_xyzw(yaw: float) -> np.ndarray:
 
 
 def hand_position(x: float, y: float, yaw: float, extension: float, side: str) -> np.ndarray:
-    """
-    Return the position (m), shape (3,), of one hand of the person model.
+    """Return the position (m), shape (3,), of one hand of the person model.
 
     Parameters
     ----------
@@ -399,8 +389,7 @@ def hand_position(x: float, y: float, yaw: float, extension: float, side: str) -
 
 def person_poses(scenario: Scenario,
                  t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """
-    Return the true body poses at time t (s).
+    """Return the true body poses at time t (s).
 
     Returns
     -------
@@ -424,8 +413,7 @@ def in_dropout(scenario: Scenario, t: float) -> bool:
 
 def perceive(scenario: Scenario, t: float, rng: np.random.Generator
              ) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """
-    Return the perceived poses at time t: `person_poses` plus Gaussian position noise.
+    """Return the perceived poses at time t: `person_poses` plus Gaussian position noise.
 
     The noise (std ``perception.noise`` m, independent per coordinate) is drawn from rng only
     when noise > 0, so noiseless scenarios do not consume random numbers.
@@ -447,8 +435,7 @@ def perceive(scenario: Scenario, t: float, rng: np.random.Generator
 
 
 class PersonPlayer:
-    """
-    Plays a scenario against a clock: timeline time = clock time since the first sample.
+    """Plays a scenario against a clock: timeline time = clock time since the first sample.
 
     A clock that jumps backwards (a bag played in a loop, a simulator reset) restarts the
     timeline and the noise generator.

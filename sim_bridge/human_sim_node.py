@@ -1,5 +1,4 @@
-"""
-The ``human_sim`` node: a scripted person published like a skeleton tracker.
+"""The ``human_sim`` node: a scripted person published like a skeleton tracker.
 
 Publishes ``/human/torso``, ``/human/left_hand``, ``/human/right_hand`` (geometry_msgs/PoseStamped,
 best effort, keep last 10) from a scenario file, see `sim_bridge.human`.
@@ -46,8 +45,7 @@ def scenario_dirs() -> list[pathlib.Path]:
 
 
 def resolve_scenario(value: str) -> pathlib.Path:
-    """
-    Return the scenario file named by value: an existing path, or a name in `scenario_dirs`.
+    """Return the scenario file named by value: an existing path, or a name in `scenario_dirs`.
 
     Raises
     ------
@@ -82,8 +80,7 @@ def _pose(stamp, frame_id: str, pos: np.ndarray, quat_xyzw: np.ndarray) -> PoseS
 
 
 class HumanSimNode(Node):
-    """
-    Publishes the scripted person's torso and hand poses.
+    """Publishes the scripted person's torso and hand poses.
 
     Parameters (ROS)
     ----------------
