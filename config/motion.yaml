@@ -38,16 +38,18 @@ motion:
   promp:
     n_basis: 15
     ridge: 1.0e-6
-    cov_reg: 1.0e-5      # rad², added to the weight covariance diagonal
+    cov_reg: 1.0e-4      # rad², added to the weight covariance diagonal (lets conditioning
+                         # reach joint targets outside the span of the demos)
   mixer:
     method: regularised  # regularised (Σ_k / λ_k) or product (plain product of active components)
     min_std: 0.01        # rad, floor added to every component's std
     goal_std: 0.05       # rad, std of the static state goals
+    exponent: 2.0        # regularised: precision λ^p Σ⁻¹ (see docs/motion.md for the choice)
   hand:
     tcp_offset: 0.05     # m above the hand
     min_move: 0.005      # m, re-IK only when the hand moved more than this
     min_interval: 0.02   # s, at most one re-IK per this time
-    via_std: 0.001       # rad, std of the offer conditioning at phase 1
+    via_std: 1.0e-4      # rad, std of the offer conditioning at phase 1
   gripper:
     open: 0.04           # m per finger
     closed: 0.0

@@ -36,6 +36,7 @@ the same limits.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -80,9 +81,16 @@ class JointLimits:
                    FRANKA_A * cfg.acceleration_scale, FRANKA_J * cfg.jerk_scale)
 
 
-def _a_hat(x: np.ndarray, jmax: np.ndarray, dt: float) -> np.ndarray:
+def _a_hat1(x: float, jmax: float, dt: float) -> float:
     """Largest acceleration that full-jerk braking to zero turns into at most x of velocity."""
-    return jmax * (np.sqrt(dt * dt + 2.0 * np.maximum(x, 0.0) / jmax) - dt)
+    return jmax * (math.sqrt(dt * dt + 2.0 * max(x, 0.0) / jmax) - dt)
+
+
+def _v_stop(dist: float, ab: float, c: float, kp: float) -> float:
+    """Velocity from which the braking curve stops within ``dist`` (0 for dist <= 0)."""
+    if dist <= 0.0:
+        return 0.0
+    return min(kp * dist, ab * (math.sqrt(c * c + 2.0 * dist / ab) - c))
 
 
 class LimitFilter:
@@ -108,10 +116,13 @@ class LimitFilter:
         self.cfg = cfg
         self.guard = float(guard)
         lim = limits
-        self._lo_t = lim.q_min + cfg.target_margin
-        self._hi_t = lim.q_max - cfg.target_margin
-        self._ab = 0.5 * lim.a_max
-        self._c = self._ab / lim.j_max + 2.0 * self.dt
+        self._lo_t = (lim.q_min + cfg.target_margin).tolist()
+        self._hi_t = (lim.q_max - cfg.target_margin).tolist()
+        self._ab = (0.5 * lim.a_max).tolist()
+        self._c = (0.5 * lim.a_max / lim.j_max + 2.0 * self.dt).tolist()
+        self._lim = list(zip(lim.q_min.tolist(), lim.q_max.tolist(), lim.v_max.tolist(),
+                             lim.a_max.tolist(), lim.j_max.tolist()))
+        self._p, self._v, self._a = [0.0] * 7, [0.0] * 7, [0.0] * 7
         self.p = np.zeros(7)
         self.v = np.zeros(7)
         self.a = np.zeros(7)
@@ -133,12 +144,8 @@ class LimitFilter:
         self.p = q.copy()
         self.v = np.clip(v, -self.limits.v_max, self.limits.v_max)
         self.a = np.zeros(7)
+        self._p, self._v, self._a = self.p.tolist(), self.v.tolist(), [0.0] * 7
         self._ready = True
-
-    def _v_stop(self, dist: np.ndarray) -> np.ndarray:
-        d = np.maximum(dist - self.guard, 0.0)
-        curve = self._ab * (np.sqrt(self._c ** 2 + 2.0 * d / self._ab) - self._c)
-        return np.minimum(self.cfg.kp * d, curve)
 
     def step(self, q_ref: np.ndarray | None, dq_ref: np.ndarray | None = None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -148,36 +155,54 @@ class LimitFilter:
         """
         if not self._ready:
             raise RuntimeError('LimitFilter.step before reset()')
-        lim = self.limits
-        p, v, a, dt = self.p, self.v, self.a, self.dt
-        cap_hi = np.minimum(self._v_stop(lim.q_max - p), lim.v_max)
-        cap_lo = np.minimum(self._v_stop(p - lim.q_min), lim.v_max)
         if q_ref is None:
-            v_des = np.zeros(7)
+            ref = [math.nan] * 7
         else:
-            ref = np.asarray(q_ref, dtype=float).reshape(7)
-            ok = np.isfinite(ref)
-            e = np.where(ok, np.clip(ref, self._lo_t, self._hi_t) - p, 0.0)
-            v_des = np.sign(e) * self._v_stop(np.abs(e) + self.guard)
-            if dq_ref is not None and self.cfg.velocity_feedforward > 0:
-                ff = np.asarray(dq_ref, dtype=float).reshape(7)
-                ff = np.where(np.isfinite(ff) & ok, ff, 0.0)
-                v_des = v_des + self.cfg.velocity_feedforward * ff
-        v_des = np.clip(v_des, -cap_lo, cap_hi)
+            ref = np.asarray(q_ref, dtype=float).reshape(7).tolist()
+        ff = [0.0] * 7
+        kf = self.cfg.velocity_feedforward
+        if dq_ref is not None and kf > 0:
+            ff = (np.asarray(dq_ref, dtype=float).reshape(7) * kf).tolist()
+        p_out, v_out, a_out = self._p, self._v, self._a
+        for i in range(7):
+            p_out[i], v_out[i], a_out[i] = self._step1(i, p_out[i], v_out[i], a_out[i],
+                                                       ref[i], ff[i])
+        self.p = np.array(p_out)
+        self.v = np.array(v_out)
+        self.a = np.array(a_out)
+        return self.p.copy(), self.v.copy(), self.a.copy()
+
+    def _step1(self, i: int, p: float, v: float, a: float, ref: float, ff: float
+               ) -> tuple[float, float, float]:
+        """One tick of joint i (scalar maths: 7 joints are cheaper in floats than in numpy)."""
+        dt = self.dt
+        lo_q, hi_q, vm, am, jm = self._lim[i]
+        ab, c, kp, kv, guard = self._ab[i], self._c[i], self.cfg.kp, self.cfg.kv, self.guard
+        cap_hi = min(_v_stop(hi_q - p - guard, ab, c, kp), vm)
+        cap_lo = min(_v_stop(p - lo_q - guard, ab, c, kp), vm)
+        if ref == ref:  # not NaN
+            e = min(max(ref, self._lo_t[i]), self._hi_t[i]) - p
+            v_des = math.copysign(_v_stop(abs(e), ab, c, kp), e)
+            if ff == ff:
+                v_des += ff
+        else:
+            v_des = 0.0
+        v_des = min(max(v_des, -cap_lo), cap_hi)
         dv = v_des - v
-        a_des = np.sign(dv) * np.minimum(self.cfg.kv * np.abs(dv), _a_hat(np.abs(dv), lim.j_max,
-                                                                           dt))
-        a_des = np.where(v > cap_hi, np.minimum(a_des, -lim.a_max), a_des)
-        a_des = np.where(v < -cap_lo, np.maximum(a_des, lim.a_max), a_des)
-        jdt = lim.j_max * dt
-        lo = np.maximum.reduce([a - jdt, -lim.a_max, -_a_hat(lim.v_max + v, lim.j_max, dt)])
-        hi = np.minimum.reduce([a + jdt, lim.a_max, _a_hat(lim.v_max - v, lim.j_max, dt)])
-        brake = np.clip(0.0, a - jdt, a + jdt)
-        a_new = np.where(lo <= hi, np.clip(a_des, lo, hi), brake)
+        a_des = math.copysign(min(kv * abs(dv), _a_hat1(abs(dv), jm, dt)), dv)
+        if v > cap_hi:
+            a_des = min(a_des, -am)
+        elif v < -cap_lo:
+            a_des = max(a_des, am)
+        jdt = jm * dt
+        lo = max(a - jdt, -am, -_a_hat1(vm + v, jm, dt))
+        hi = min(a + jdt, am, _a_hat1(vm - v, jm, dt))
+        if lo <= hi:
+            a_new = min(max(a_des, lo), hi)
+        else:  # unreachable from the invariant set; brake the acceleration towards 0
+            a_new = min(max(0.0, a - jdt), a + jdt)
         v_new = v + a_new * dt
-        p_new = p + v_new * dt
-        self.p, self.v, self.a = p_new, v_new, a_new
-        return p_new.copy(), v_new.copy(), a_new.copy()
+        return p + v_new * dt, v_new, a_new
 
     def hold(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Advance one tick decelerating to a stop (within the limits)."""

@@ -132,7 +132,7 @@ class ProMPConfig:
 
     n_basis: int = 15
     ridge: float = 1e-6
-    cov_reg: float = 1e-5
+    cov_reg: float = 1e-4
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -149,6 +149,7 @@ class MixerConfig:
     method: str = 'regularised'
     min_std: float = 0.01
     goal_std: float = 0.05
+    exponent: float = 2.0
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -157,6 +158,7 @@ class MixerConfig:
                              f'got {self.method!r}')
         _positive('mixer.min_std', self.min_std)
         _positive('mixer.goal_std', self.goal_std)
+        _positive('mixer.exponent', self.exponent)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,7 +168,7 @@ class HandConfig:
     tcp_offset: float = 0.05
     min_move: float = 0.005
     min_interval: float = 0.02
-    via_std: float = 0.001
+    via_std: float = 1e-4
 
     def __post_init__(self) -> None:
         """Validate."""

@@ -53,7 +53,10 @@ class ProMP:
     """
 
     def __init__(self, mean_w: np.ndarray, cov_w: np.ndarray, n_dof: int, n_basis: int,
-                 width: float) -> None:
+                 width: float, _trusted: bool = False) -> None:
+        if _trusted:  # internal: conditioning results, already checked and symmetric
+            self._set(mean_w, cov_w, n_dof, n_basis, width)
+            return
         if n_dof < 1 or n_basis < 2:
             raise ValueError(f'need n_dof >= 1 and n_basis >= 2, got {n_dof}, {n_basis}')
         if not width > 0:
@@ -66,11 +69,17 @@ class ProMP:
                              f'{mean_w.shape}, {cov_w.shape}')
         if not (np.all(np.isfinite(mean_w)) and np.all(np.isfinite(cov_w))):
             raise ValueError('mean_w and cov_w must be finite')
+        self._set(mean_w, 0.5 * (cov_w + cov_w.T), n_dof, n_basis, width)
+
+    def _set(self, mean_w: np.ndarray, cov_w: np.ndarray, n_dof: int, n_basis: int,
+             width: float) -> None:
         self.n_dof, self.n_basis, self.width = int(n_dof), int(n_basis), float(width)
         self.mean_w = mean_w
-        self.cov_w = 0.5 * (cov_w + cov_w.T)
+        self.cov_w = cov_w
         self._mean_mat = self.mean_w.reshape(n_dof, n_basis)             # (d, b)
-        self._cov4 = self.cov_w.reshape(n_dof, n_basis, n_dof, n_basis)  # (d, b, e, c)
+        # Σ_w as (d·b·e, c): contracting c then b with ψ gives H Σ_w Hᵀ in two mat-vecs
+        self._cov_last = np.ascontiguousarray(self.cov_w.reshape(-1, n_basis))
+        self._c_basis = _centres(n_basis)
 
     # ------------------------------------------------------------------ learning
     @classmethod
@@ -110,23 +119,39 @@ class ProMP:
         return cls(mean_w, cov_w, n_dof, n_basis, width)
 
     # ------------------------------------------------------------------ evaluation
+    def _psi(self, z: float) -> tuple[np.ndarray, np.ndarray]:
+        diff = _clip01(z) - self._c_basis
+        b = np.exp(diff * diff * (-0.5 / self.width))
+        db = diff * b * (-1.0 / self.width)
+        s = b.sum()
+        return b / s, (db * s - b * db.sum()) / (s * s)
+
+    def _cov_of(self, psi: np.ndarray) -> np.ndarray:
+        d, nb = self.n_dof, self.n_basis
+        x = (self._cov_last @ psi).reshape(d, nb, d)
+        return np.einsum('dbe,b->de', x, psi)
+
     def mean(self, z: float) -> np.ndarray:
         """Mean position (n_dof,) at phase z."""
-        return self._mean_mat @ basis(_clip01(z), self.n_basis, self.width)
+        return self._mean_mat @ self._psi(z)[0]
 
     def cov(self, z: float) -> np.ndarray:
         """Position covariance (n_dof, n_dof) at phase z."""
-        psi = basis(_clip01(z), self.n_basis, self.width)
-        return np.einsum('b,dbec,c->de', psi, self._cov4, psi)
+        return self._cov_of(self._psi(z)[0])
 
     def mean_cov(self, z: float) -> tuple[np.ndarray, np.ndarray]:
         """Mean (n_dof,) and covariance (n_dof, n_dof) of the position at phase z."""
-        psi = basis(_clip01(z), self.n_basis, self.width)
-        return self._mean_mat @ psi, np.einsum('b,dbec,c->de', psi, self._cov4, psi)
+        psi = self._psi(z)[0]
+        return self._mean_mat @ psi, self._cov_of(psi)
+
+    def evaluate(self, z: float, zdot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Mean position (n_dof,), its covariance (n_dof, n_dof) and mean velocity (n_dof,)."""
+        psi, dpsi = self._psi(z)
+        return self._mean_mat @ psi, self._cov_of(psi), self._mean_mat @ dpsi * zdot
 
     def velocity(self, z: float, zdot: float) -> np.ndarray:
         """Mean velocity ``dΨ/dz · ż · μ_w`` (n_dof,) at phase z and phase velocity ż (1/s)."""
-        return self._mean_mat @ basis_derivative(_clip01(z), self.n_basis, self.width) * zdot
+        return self._mean_mat @ self._psi(z)[1] * zdot
 
     def state_distribution(self, z: float, zdot: float) -> tuple[np.ndarray, np.ndarray]:
         """Mean (2 n_dof,) and covariance (2 n_dof, 2 n_dof) of ``(q, q̇)`` at (z, ż)."""
@@ -160,12 +185,14 @@ class ProMP:
             s_y = float(s_y) * np.eye(self.n_dof)
         if s_y.shape != (self.n_dof, self.n_dof) or not np.all(np.isfinite(s_y)):
             raise ValueError(f'cov_y must be a scalar or ({self.n_dof}, {self.n_dof})')
-        h = self.observation_matrix(z)
-        sh = self.cov_w @ h.T
-        gain = np.linalg.solve(s_y + h @ sh, sh.T).T
-        mean_w = self.mean_w + gain @ (y - h @ self.mean_w)
+        d, nb = self.n_dof, self.n_basis
+        psi = self._psi(z)[0]
+        sh = (self._cov_last @ psi).reshape(d * nb, d)             # Σ_w Hᵀ (K, d)
+        hsh = np.einsum('dbe,b->de', sh.reshape(d, nb, d), psi)    # H Σ_w Hᵀ (d, d)
+        gain = np.linalg.solve(s_y + hsh, sh.T).T                  # (K, d)
+        mean_w = self.mean_w + gain @ (y - self._mean_mat @ psi)
         cov_w = self.cov_w - gain @ sh.T
-        return ProMP(mean_w, cov_w, self.n_dof, self.n_basis, self.width)
+        return ProMP(mean_w, 0.5 * (cov_w + cov_w.T), d, nb, self.width, _trusted=True)
 
     # ------------------------------------------------------------------ I/O
     def save(self, path: str | pathlib.Path) -> None:

@@ -37,6 +37,7 @@ class BridgeConfig:
         Feed the finite-difference velocity of successive arm commands forward (low-passed).
     feedforward_time_constant : float
         Time constant (s) of that low-pass filter, > 0.
+
     """
 
     sim: SimConfig = SimConfig()
@@ -84,6 +85,7 @@ class BridgeCore:
     Parameters
     ----------
     config : BridgeConfig
+
     """
 
     def __init__(self, config: BridgeConfig = BridgeConfig()) -> None:
@@ -204,6 +206,7 @@ class Pacer:
     max_lag : float
         Wall seconds behind schedule after which the schedule restarts (counted in ``overruns``)
         instead of bursting to catch up.
+
     """
 
     def __init__(self, period: float, real_time_factor: float = 1.0, max_lag: float = 0.1,

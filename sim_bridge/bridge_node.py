@@ -80,6 +80,7 @@ class SimBridgeNode(Node):
     ------------
     /joint_states, /clock, /object/pose, /handover/events (transient local, depth 50),
     /diagnostics (1 Hz wall). Services ``~/reset`` (Trigger), ``~/set_pause`` (SetBool).
+
     """
 
     def __init__(self, **kwargs) -> None:
@@ -232,11 +233,12 @@ class SimBridgeNode(Node):
     # -- loop ------------------------------------------------------------------------------------
     def make_executor(self) -> Executor:
         """Return a new executor of the kind the ``executor`` parameter names."""
-        return EventsExecutor() if self.executor_kind == 'events' else SingleThreadedExecutor()
+        kind = EventsExecutor if self.executor_kind == 'events' else SingleThreadedExecutor
+        return kind(context=self.context)
 
-    def run(self, executor: Executor) -> None:
-        """Loop until shutdown: handle callbacks, tick the physics on schedule, publish."""
-        while rclpy.ok(context=self.context):
+    def run(self, executor: Executor, until: Optional[float] = None) -> None:
+        """Loop until shutdown (or wall time ``until``, monotonic): callbacks, ticks, publish."""
+        while rclpy.ok(context=self.context) and (until is None or time.monotonic() < until):
             if self.paused:
                 executor.spin_once(timeout_sec=0.05)
                 continue

@@ -28,11 +28,13 @@ def quat_xyzw_to_wxyz(q: Any) -> np.ndarray:
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        The quaternion(s) to reorder, finite.
 
     Returns
     -------
     ndarray, shape (..., 4)
         A new array.
+
     """
     arr = _check_quat(q, 'q')
     return np.concatenate([arr[..., 3:], arr[..., :3]], axis=-1)
@@ -44,11 +46,13 @@ def quat_wxyz_to_xyzw(q: Any) -> np.ndarray:
     Parameters
     ----------
     q : array_like, shape (..., 4)
+        The quaternion(s) to reorder, finite.
 
     Returns
     -------
     ndarray, shape (..., 4)
         A new array.
+
     """
     arr = _check_quat(q, 'q')
     return np.concatenate([arr[..., 1:], arr[..., :1]], axis=-1)
@@ -87,7 +91,7 @@ def pose_to_arrays(pose: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def pose_stamped_msg(pos: Sequence[float], quat_xyzw: Sequence[float], t: float,
                      frame_id: str = 'panda_link0') -> Any:
-    """Return a ``geometry_msgs/PoseStamped`` from a position and an ``(x, y, z, w)`` quaternion."""
+    """Return a ``geometry_msgs/PoseStamped`` of a position and an ``(x, y, z, w)`` quaternion."""
     from geometry_msgs.msg import PoseStamped
     msg = PoseStamped()
     msg.header.stamp = seconds_to_stamp(t)
@@ -119,6 +123,7 @@ def joint_state_to_arrays(msg: Any, names: Sequence[str]) -> np.ndarray:
     ------
     ValueError
         If a name is missing from the message.
+
     """
     index = {n: i for i, n in enumerate(msg.name)}
     missing = [n for n in names if n not in index]

@@ -5,7 +5,8 @@ with a ``<mujoco><compiler .../></mujoco>`` element inserted so that it uses the
 meshes (the visual meshes are .dae, which MuJoCo cannot read). ``MjSpec`` then adds what a URDF
 cannot say: joint-impedance-like position actuators with velocity feed-forward, gravity
 compensation, the gripper (the URDF's mimic joint becomes an equality), armature and damping, and a
-``home`` keyframe. The scene (Menagerie layout: robot and scene apart, the scene includes the robot)
+``home`` keyframe. The scene (Menagerie layout: robot and scene apart, the scene includes the
+robot)
 adds the floor, a pedestal, the table, the object, the person made of simple shapes (mocap bodies),
 lights, a camera and the weld constraints used for grasp and handover.
 
@@ -76,6 +77,7 @@ def panda_urdf_path() -> pathlib.Path:
     ------
     FileNotFoundError
         If the package or the file is not installed.
+
     """
     try:
         dist = importlib.metadata.distribution('example-robot-data')
@@ -127,6 +129,7 @@ def robot_spec() -> mujoco.MjSpec:
     -------
     mujoco.MjSpec
         Compilable on its own (the bare robot on the world origin) or attachable into a scene.
+
     """
     spec = mujoco.MjSpec.from_string(_urdf_with_mujoco_compiler(panda_urdf_path()))
     spec.modelname = 'panda'
@@ -301,6 +304,7 @@ def scene_spec(scene: str = 'handover') -> mujoco.MjSpec:
     -------
     mujoco.MjSpec
         With a ``home`` keyframe.
+
     """
     if scene not in SCENES:
         raise ValueError(f'scene: expected one of {SCENES}, got {scene!r}')
@@ -325,6 +329,7 @@ def build_model(scene: str = 'handover', timestep: float = 0.001) -> mujoco.MjMo
     Returns
     -------
     mujoco.MjModel
+
     """
     if not np.isfinite(timestep) or timestep <= 0:
         raise ValueError(f'timestep: expected a positive number of seconds, got {timestep!r}')

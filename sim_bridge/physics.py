@@ -36,6 +36,7 @@ def steps_per_period(period: float, timestep: float) -> int:
     ------
     ValueError
         If ``period`` is not a positive whole multiple of ``timestep`` (to 1e-9 relative).
+
     """
     if not (np.isfinite(period) and period > 0):
         raise ValueError(f'period: expected a positive number of seconds, got {period!r}')
@@ -80,6 +81,7 @@ class SimConfig:
         Finger command (m) above which the gripper releases, >= grasp_command_below.
     drop_height : float
         An unheld object whose centre falls below this z is dropped (the table top is z = 0).
+
     """
 
     timestep: float = 0.001
@@ -119,6 +121,7 @@ class HandoverSim:
     ----------
     config : SimConfig
         Physics and grasp parameters.
+
     """
 
     def __init__(self, config: SimConfig = SimConfig()) -> None:
@@ -172,17 +175,17 @@ class HandoverSim:
 
     @property
     def time(self) -> float:
-        """Simulated time (s) since the last reset."""
+        """Return the sim time in seconds since the last reset."""
         return float(self.data.time)
 
     @property
     def timestep(self) -> float:
-        """Physics step (s)."""
+        """Return the physics step (s)."""
         return float(self.model.opt.timestep)
 
     @property
     def holder(self) -> str:
-        """Who holds the object: one of :data:`HOLDERS`."""
+        """Return who holds the object: one of :data:`HOLDERS`."""
         return self._holder
 
     def pop_events(self) -> list[tuple[float, str]]:
@@ -211,6 +214,7 @@ class HandoverSim:
         -------
         ndarray of bool, shape (7,)
             Which joints were clamped.
+
         """
         q = check_vector(q, 7, 'q')
         dq = np.zeros(7) if dq is None else check_vector(dq, 7, 'dq')
@@ -247,6 +251,7 @@ class HandoverSim:
             Positions in ``panda_link0`` (m).
         torso_quat_xyzw : array_like, shape (4,), optional
             Torso orientation ``(x, y, z, w)``; normalised here.
+
         """
         d = self.data
         for part, pos in (('torso', torso_pos), ('left_hand', left_pos),
@@ -366,6 +371,7 @@ class HandoverSim:
             Object pose.
         **human
             Keyword arguments of :meth:`set_human`.
+
         """
         d = self.data
         if q is not None:

@@ -59,6 +59,7 @@ def choose_gl_backend() -> str:
     ------
     NoGLError
         If no backend works.
+
     """
     if 'mujoco' in sys.modules and os.environ.get('MUJOCO_GL'):
         return os.environ['MUJOCO_GL']

@@ -89,7 +89,7 @@ class Probe:
 
 @pytest.fixture()
 def bridge():
-    """Start the bridge (2x real time) as a subprocess and a probe node; stop both."""
+    """Run the sim_bridge node at 2x real time as a subprocess, and a probe node; stop both."""
     proc = NodeProcess(python_module_cmd('sim_bridge.bridge_node', '--ros-args',
                                          '-p', 'real_time_factor:=2.0',
                                          '-p', 'command_timeout:=0.3'), name='sim_bridge')

@@ -70,7 +70,7 @@ def test_tcp_matches_pinocchio_fk() -> None:
 
 
 def test_quaternion_conversions_round_trip() -> None:
-    """xyzw <-> wxyz reorder the components and invert each other."""
+    """Quaternion xyzw <-> wxyz reorder the components and invert each other."""
     np.testing.assert_array_equal(quat_xyzw_to_wxyz([1, 2, 3, 4]), [4, 1, 2, 3])
     np.testing.assert_array_equal(quat_wxyz_to_xyzw([4, 1, 2, 3]), [1, 2, 3, 4])
     q = np.random.default_rng(1).normal(size=(5, 4))

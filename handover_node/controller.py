@@ -1,0 +1,275 @@
+"""The handover controller core: Λ/Φ → mixed ProMPs and state goals → limit-filtered commands.
+
+Every tick the components of the graph (state goals on the diagonal of Λ, transition ProMPs at
+their phase) are mixed by the normalised activations (see :mod:`handover_node.mixer`), the result
+is clipped into the joint limits and tracked by the jerk-limited :class:`LimitFilter`. The offer
+states follow the perceived hands: their goal and the ProMPs into (phase 1) and out of (phase 0)
+them are conditioned on the IK of ``hand + (0, 0, tcp_offset)``, gripper pointing down. No ROS.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from handover_node.kinematics import DOWN, PandaKinematics
+from handover_node.limits import JointLimits, LimitFilter
+from handover_node.mixer import mix_unchecked
+from handover_node.motion_config import MotionConfig
+from handover_node.motion_library import MotionLibrary
+from handover_node.promp import ProMP
+
+__all__ = ['ControllerOutput', 'HandoverController']
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerOutput:
+    """One tick's command.
+
+    Attributes
+    ----------
+    q_cmd, dq_cmd, ddq_cmd : ndarray, shape (7,)
+        Commanded joint position (rad), velocity, acceleration of the limit filter.
+    gripper : float
+        Finger opening per finger (m).
+    mixed_mean, mixed_velocity : ndarray, shape (7,)
+        The mixer's target before the limit filter (NaN when holding).
+    components : dict of str to float
+        Normalised weight of every active component (empty when holding).
+    held : bool
+        True when the tick decelerated to a hold (stale or invalid input).
+    """
+
+    q_cmd: np.ndarray
+    dq_cmd: np.ndarray
+    ddq_cmd: np.ndarray
+    gripper: float
+    mixed_mean: np.ndarray
+    mixed_velocity: np.ndarray
+    components: dict[str, float]
+    held: bool
+
+
+@dataclasses.dataclass
+class _Hand:
+    state: str
+    side: str
+    default_q: np.ndarray
+    q: np.ndarray
+    position: np.ndarray | None = None      # perceived hand (m) or None
+    solved_at: np.ndarray | None = None     # hand position of the last IK
+    last_time: float = -np.inf
+    status: str = 'default'
+
+
+class HandoverController:
+    """Mix the graph's motion components by Λ and filter them into Panda joint commands.
+
+    Parameters
+    ----------
+    config : MotionConfig
+    states : list of str
+        State names in graph order (index i of Λ[i, i]).
+    transitions : list of (str, str)
+        Edges ``(from, to)``; Λ[j, i] is the activation of ``states[i] → states[j]``.
+    library : MotionLibrary, optional
+        Learned primitives (learned from ``config`` when None, about 0.4 s).
+    kinematics : PandaKinematics, optional
+    """
+
+    def __init__(self, config: MotionConfig, states: list[str],
+                 transitions: list[tuple[str, str]], library: MotionLibrary | None = None,
+                 kinematics: PandaKinematics | None = None) -> None:
+        self.config = config
+        self.kin = kinematics or PandaKinematics(config.limits.position_margin)
+        self.library = library or MotionLibrary.learn(config, self.kin)
+        self.states = list(states)
+        self.n = len(self.states)
+        idx = {s: i for i, s in enumerate(self.states)}
+        for s in self.states:
+            if s not in config.states:
+                raise ValueError(f'state {s!r} of the graph has no entry in the motion config')
+        self._edges: list[tuple[str, int, int]] = []
+        for src, dst in transitions:
+            name = f'{src}->{dst}'
+            if src not in idx or dst not in idx:
+                raise ValueError(f'transition {name!r} names a state not in the graph')
+            if name not in self.library.primitives or name not in config.transitions:
+                raise ValueError(f'no ProMP for transition {name!r}')
+            self._edges.append((name, idx[dst], idx[src]))
+        self._prims: dict[str, ProMP] = dict(self.library.primitives)
+        self._goals = {s: self.library.state_goals[s].copy() for s in self.states}
+        self._hands: dict[str, _Hand] = {}
+        for s in self.states:
+            spec = config.states[s]
+            if spec.hand is not None:
+                q0 = self._goals[s].copy()
+                self._hands[spec.hand] = _Hand(s, spec.hand, q0, q0.copy())
+        self.dt = 1.0 / config.command_rate
+        self.filter = LimitFilter(JointLimits.franka(config.limits), self.dt, config.limits)
+        mc = config.mixer
+        self._goal_cov = mc.goal_std ** 2 * np.eye(7)
+        self._min_var = mc.min_std ** 2
+        self._regularised = mc.method == 'regularised'
+        self._via_var = config.hand.via_std ** 2
+        self._pending: dict[str, tuple[float, np.ndarray, bool]] = {}
+        self._time = 0.0
+        self._gripper = config.gripper.open
+        self.rejected = 0
+
+    # ------------------------------------------------------------------ inputs
+    def reset(self, q_measured: np.ndarray, dq_measured: np.ndarray | None = None,
+              gripper: float | None = None) -> None:
+        """Start the command stream at the measured joint state (never jump to a target)."""
+        self.filter.reset(q_measured, dq_measured)
+        g = self.config.gripper.open if gripper is None else float(gripper)
+        self._gripper = min(max(g, 0.0), 0.04) if np.isfinite(g) else self.config.gripper.open
+
+    def set_hand_positions(self, left: np.ndarray | None = None,
+                           right: np.ndarray | None = None) -> None:
+        """Set the perceived hand positions (3,) in ``panda_link0`` (None: not perceived)."""
+        for side, pos in (('left', left), ('right', right)):
+            if side not in self._hands:
+                continue
+            if pos is None:
+                self._hands[side].position = None
+                continue
+            p = np.asarray(pos, dtype=float).reshape(-1)
+            if p.shape != (3,) or not np.all(np.isfinite(p)):
+                raise ValueError(f'{side} hand position must be a finite (3,) vector, got {pos}')
+            self._hands[side].position = p.copy()
+
+    @property
+    def offer_joints(self) -> dict[str, np.ndarray]:
+        """Current joint goal of each hand side (IK of the hand, or the default offer pose)."""
+        return {s: h.q.copy() for s, h in self._hands.items()}
+
+    @property
+    def hand_status(self) -> dict[str, str]:
+        """Per side: 'default', 'converged', 'unreachable' or 'failed' (last IK outcome)."""
+        return {s: h.status for s, h in self._hands.items()}
+
+    # ------------------------------------------------------------------ hands
+    def _update_hands(self) -> None:
+        hc = self.config.hand
+        for hand in self._hands.values():
+            if hand.position is None:
+                if hand.solved_at is not None:
+                    hand.solved_at, hand.status = None, 'default'
+                    self._apply_hand(hand, hand.default_q, conditioned=False)
+                continue
+            if hand.solved_at is not None and \
+                    np.linalg.norm(hand.position - hand.solved_at) <= hc.min_move:
+                continue
+            if self._time - hand.last_time < hc.min_interval:
+                continue
+            target = hand.position + np.array([0.0, 0.0, hc.tcp_offset])
+            seed = hand.q if hand.solved_at is not None else hand.default_q
+            res = self.kin.solve(target, DOWN, q_seed=seed, max_iter=50)
+            hand.solved_at, hand.last_time = hand.position.copy(), self._time
+            hand.status = res.status.value
+            self._apply_hand(hand, res.q, conditioned=True)
+
+    def _apply_hand(self, hand: _Hand, q: np.ndarray, conditioned: bool) -> None:
+        """Move the offer goal now; queue the re-conditioning of the ProMPs into/out of it.
+
+        One conditioning runs per tick (amortised after the IK tick); a newer request for the
+        same primitive replaces a queued one.
+        """
+        hand.q = q.copy()
+        self._goals[hand.state] = q.copy()
+        for name, _, _ in self._edges:
+            src, dst = name.split('->')
+            if dst == hand.state:
+                self._pending[name] = (1.0, q.copy(), conditioned)
+            elif src == hand.state:
+                self._pending[name] = (0.0, q.copy(), conditioned)
+
+    def _run_pending(self) -> None:
+        if not self._pending:
+            return
+        name = next(iter(self._pending))
+        z, q, conditioned = self._pending.pop(name)
+        base = self.library.primitives[name]
+        self._prims[name] = base.condition(z, q, self._via_var) if conditioned else base
+
+    # ------------------------------------------------------------------ ticks
+    def _check_matrix(self, m: np.ndarray | None, name: str) -> np.ndarray | None:
+        if m is None:
+            return None
+        a = np.asarray(m, dtype=float)
+        if a.shape != (self.n, self.n):
+            raise ValueError(f'{name} must be ({self.n}, {self.n}), got {a.shape}')
+        return a
+
+    def tick(self, activations: np.ndarray, phases: np.ndarray,
+             phase_velocities: np.ndarray | None = None,
+             dt: float | None = None) -> ControllerOutput:
+        """One command tick from Λ (n, n), Φ (n, n) and optionally dΦ/dt (n, n).
+
+        Non-finite Λ or Φ, or no positive activation, make the tick a :meth:`hold` (counted in
+        ``rejected``). ``dt`` must be the command period ``1 / command_rate`` if given.
+        """
+        if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
+            raise ValueError(f'dt must be the command period {self.dt} s, got {dt}')
+        lam = self._check_matrix(activations, 'activations')
+        phi = self._check_matrix(phases, 'phases')
+        dphi = self._check_matrix(phase_velocities, 'phase_velocities')
+        if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(phi))):
+            self.rejected += 1
+            return self.hold()
+        if dphi is not None and not np.all(np.isfinite(dphi)):
+            dphi = None
+        self._time += self.dt
+        if self._pending:
+            self._run_pending()
+        else:
+            self._update_hands()
+        names, weights, means, covs, vels, grips = [], [], [], [], [], []
+        for i, s in enumerate(self.states):
+            w = lam[i, i]
+            if w > 0:
+                names.append(s)
+                weights.append(w)
+                means.append(self._goals[s])
+                covs.append(self._goal_cov)
+                vels.append(np.zeros(7))
+                grips.append(self.config.states[s].gripper)
+        for name, j, i in self._edges:
+            w = lam[j, i]
+            if w > 0:
+                z = min(max(phi[j, i], 0.0), 1.0)
+                zdot = 0.0 if dphi is None else dphi[j, i]
+                mu, cov, vel = self._prims[name].evaluate(z, zdot)
+                names.append(name)
+                weights.append(w)
+                means.append(mu)
+                covs.append(cov)
+                vels.append(vel)
+                grips.append(self.config.transitions[name].gripper.value(z))
+        if not names:
+            self.rejected += 1
+            return self.hold()
+        wts = np.array(weights)
+        wn = wts / wts.sum()
+        res = mix_unchecked(np.array(means), np.array(covs), wn, self._regularised,
+                            self._min_var, np.array(vels), self.config.mixer.exponent)
+        vel = res.velocity
+        self._rate_limit_gripper(float(wn @ np.array(grips)))
+        q, dq, ddq = self.filter.step(res.mean, vel)
+        return ControllerOutput(q, dq, ddq, self._gripper, res.mean, vel,
+                                dict(zip(names, wn.tolist())), False)
+
+    def hold(self, dt: float | None = None) -> ControllerOutput:
+        """Decelerate to a hold within the limits (stale inputs); the gripper keeps its value."""
+        if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
+            raise ValueError(f'dt must be the command period {self.dt} s, got {dt}')
+        self._time += self.dt
+        q, dq, ddq = self.filter.hold()
+        nan = np.full(7, np.nan)
+        return ControllerOutput(q, dq, ddq, self._gripper, nan, nan, {}, True)
+
+    def _rate_limit_gripper(self, target: float) -> None:
+        step = self.config.gripper.rate * self.dt
+        self._gripper += min(max(target - self._gripper, -step), step)
