@@ -52,19 +52,21 @@ def test_position_only_and_warm_start(kin):
 
 def test_unreachable_reports_and_returns_nearest(kin):
     target = np.array([1.5, 0.0, 0.5])
-    res = kin.solve(target, DOWN)
-    assert res.status is IKStatus.UNREACHABLE
-    assert np.all(res.q >= kin.q_lo - 1e-12) and np.all(res.q <= kin.q_hi + 1e-12)
-    # nearest: no configuration within the limits gets the TCP much closer
+    q, st = kin.ik(target)  # position only
+    assert st is IKStatus.UNREACHABLE
+    assert np.all(q >= kin.q_lo - 1e-12) and np.all(q <= kin.q_hi + 1e-12)
+    reached = np.linalg.norm(kin.fk(q)[0] - target)
+    # nearest: no configuration within the limits gets the TCP closer
     rng = np.random.default_rng(2)
     best = min(np.linalg.norm(kin.fk(rng.uniform(kin.q_lo, kin.q_hi))[0] - target)
                for _ in range(3000))
-    reached = np.linalg.norm(kin.fk(res.q)[0] - target)
-    assert reached < best + 0.02
+    assert reached < best + 1e-3
     assert reached > 0.5  # really out of reach
-    pos_only, st = kin.ik(target)
-    assert st is IKStatus.UNREACHABLE
-    assert np.linalg.norm(kin.fk(pos_only)[0] - target) <= reached + 1e-3
+    # with the orientation: still reported, and closer than where it started
+    res = kin.solve(target, DOWN)
+    assert res.status is IKStatus.UNREACHABLE
+    assert res.pos_error < np.linalg.norm(kin.fk(Q_HOME)[0] - target) - 0.3
+    assert np.all(res.q >= kin.q_lo - 1e-12) and np.all(res.q <= kin.q_hi + 1e-12)
 
 
 def test_bad_inputs(kin):
