@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
@@ -174,6 +175,9 @@ def main(args: Optional[Sequence[str]] = None) -> int:
             rclpy.spin_once(node, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real error; otherwise a signal shut the context down mid-spin
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
