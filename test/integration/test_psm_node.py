@@ -1,4 +1,4 @@
-"""psm_node as a subprocess over real DDS: outputs, layout, cues -> decisions, bad input, config."""
+"""psm_node as a subprocess over DDS: outputs, layout, cues -> decisions, bad input, config."""
 
 from __future__ import annotations
 
