@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from handover_node.kinematics import DOWN, PandaKinematics
+from handover_node.kinematics import DOWN, IKStatus, PandaKinematics
 from handover_node.limits import JointLimits, LimitFilter
 from handover_node.mixer import mix_unchecked
 from handover_node.motion_config import MotionConfig
@@ -61,6 +61,7 @@ class _Hand:
     solved_at: np.ndarray | None = None     # hand position of the last IK
     last_time: float = -np.inf
     status: str = 'default'
+    settled: bool = True
 
 
 class HandoverController:
@@ -147,7 +148,11 @@ class HandoverController:
 
     @property
     def hand_status(self) -> dict[str, str]:
-        """Per side: 'default', 'converged', 'unreachable' or 'failed' (last IK outcome)."""
+        """Per side: 'default', 'converged', 'unreachable' or 'failed' (last IK outcome).
+
+        'failed' means the bounded online solve has not settled yet: it continues, warm started,
+        on the next hand update.
+        """
         return {s: h.status for s, h in self._hands.items()}
 
     # ------------------------------------------------------------------ hands
@@ -159,15 +164,17 @@ class HandoverController:
                     hand.solved_at, hand.status = None, 'default'
                     self._apply_hand(hand, hand.default_q, conditioned=False)
                 continue
-            if hand.solved_at is not None and \
+            if hand.solved_at is not None and hand.settled and \
                     np.linalg.norm(hand.position - hand.solved_at) <= hc.min_move:
                 continue
             if self._time - hand.last_time < hc.min_interval:
                 continue
             target = hand.position + np.array([0.0, 0.0, hc.tcp_offset])
             seed = hand.q if hand.solved_at is not None else hand.default_q
-            res = self.kin.solve(target, DOWN, q_seed=seed, max_iter=50)
+            # a bounded number of iterations per tick: an unsettled solve continues next time
+            res = self.kin.solve(target, DOWN, q_seed=seed, max_iter=30)
             hand.solved_at, hand.last_time = hand.position.copy(), self._time
+            hand.settled = res.status is not IKStatus.FAILED
             hand.status = res.status.value
             self._apply_hand(hand, res.q, conditioned=True)
 
@@ -272,4 +279,5 @@ class HandoverController:
 
     def _rate_limit_gripper(self, target: float) -> None:
         step = self.config.gripper.rate * self.dt
-        self._gripper += min(max(target - self._gripper, -step), step)
+        g = self._gripper + min(max(target - self._gripper, -step), step)
+        self._gripper = min(max(g, 0.0), 0.04)

@@ -56,8 +56,9 @@ def handover_sweep(rate: float = 250.0, side: str = 'left', scale: float = 1.0,
                 z = _smooth(u)
                 bump = min(1.0, 4.0 * z * (1.0 - z) * 1.5)
                 lam[b, a] = bump
-                lam[a, a] = (1.0 - bump) * (1.0 - z)
-                lam[b, b] = (1.0 - bump) * z
+                share = z * z / (z * z + (1.0 - z) ** 2)  # like x_j² / ‖x‖² of the PSM
+                lam[a, a] = (1.0 - bump) * (1.0 - share)
+                lam[b, b] = (1.0 - bump) * share
                 phi[b, a] = z
             else:
                 h = ix['holding']
@@ -73,8 +74,9 @@ def handover_sweep(rate: float = 250.0, side: str = 'left', scale: float = 1.0,
                 lam[w, h], lam[lo, h] = max(a_w, 0.0), max(a_l, 0.0)
                 phi[w, h], phi[lo, h] = z_w, z_l
                 rest = max(0.0, 1.0 - lam[w, h] - lam[lo, h])
-                lam[h, h] = rest * (1.0 - z_w)
-                lam[w, w] = rest * z_w
+                share = z_w * z_w / (z_w * z_w + (1.0 - z_w) ** 2)
+                lam[h, h] = rest * (1.0 - share)
+                lam[w, w] = rest * share
             dphi = np.zeros_like(phi) if prev_phi is None else (phi - prev_phi) / dt
             prev_phi = phi
             yield t_all, lam, phi, dphi

@@ -1,0 +1,177 @@
+"""The controller core: construction, start, limits on random streams, offers, gripper, hold."""
+
+import numpy as np
+import pytest
+
+from handover_node.controller import HandoverController
+from handover_node.kinematics import Q_HOME
+from handover_node.limits import JointLimits
+from handover_node.motion_config import MotionConfig
+from handover_node.motion_library import MotionLibrary
+from handover_node.motion_script import HANDOVER_STATES, HANDOVER_TRANSITIONS, handover_sweep
+
+DT = 1.0 / 250.0
+
+
+@pytest.fixture(scope='module')
+def config():
+    return MotionConfig.from_yaml()
+
+
+@pytest.fixture(scope='module')
+def library(config):
+    return MotionLibrary.learn(config)
+
+
+def make(config, library):
+    c = HandoverController(config, HANDOVER_STATES, HANDOVER_TRANSITIONS, library)
+    c.reset(Q_HOME)
+    return c
+
+
+def check_limits(qs: np.ndarray, q0: np.ndarray, lim: JointLimits) -> None:
+    assert np.all(np.isfinite(qs))
+    full = np.vstack([q0, q0, qs])
+    v = np.diff(full, axis=0) / DT
+    a = np.diff(v, axis=0) / DT
+    j = np.diff(a, axis=0) / DT
+    tol = 1e-6
+    assert np.all(qs >= lim.q_min - tol) and np.all(qs <= lim.q_max + tol)
+    assert np.all(np.abs(v) <= lim.v_max * (1 + tol)), np.abs(v).max(axis=0)
+    assert np.all(np.abs(a) <= lim.a_max * (1 + tol)), np.abs(a).max(axis=0)
+    assert np.all(np.abs(j) <= lim.j_max * (1 + tol)), np.abs(j).max(axis=0)
+
+
+def test_construction_errors(config, library):
+    with pytest.raises(ValueError, match="'nowhere'"):
+        HandoverController(config, HANDOVER_STATES + ['nowhere'], HANDOVER_TRANSITIONS, library)
+    with pytest.raises(ValueError, match="no ProMP for transition 'home->holding'"):
+        HandoverController(config, HANDOVER_STATES, HANDOVER_TRANSITIONS + [('home', 'holding')],
+                           library)
+    c = make(config, library)
+    with pytest.raises(ValueError, match='activations'):
+        c.tick(np.zeros((4, 4)), np.zeros((5, 5)))
+    with pytest.raises(ValueError, match='left hand'):
+        c.set_hand_positions(left=[np.nan, 0, 0])
+
+
+def test_starts_from_measured_state(config, library):
+    c = HandoverController(config, HANDOVER_STATES, HANDOVER_TRANSITIONS, library)
+    q0 = Q_HOME + np.array([0.3, -0.2, 0.1, 0.2, -0.1, 0.3, 0.2])
+    c.reset(q0)
+    lam = np.zeros((5, 5))
+    lam[2, 2] = 1.0  # holding: a goal far away
+    out = c.tick(lam, np.zeros((5, 5)))
+    lim = c.filter.limits
+    assert np.all(np.abs(out.q_cmd - q0) <= lim.a_max * DT * DT + 1e-12)
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_random_streams_never_exceed_limits(config, library, seed):
+    rng = np.random.default_rng(seed)
+    c = make(config, library)
+    mask = np.eye(5, dtype=bool)
+    for s, t in HANDOVER_TRANSITIONS:
+        mask[HANDOVER_STATES.index(t), HANDOVER_STATES.index(s)] = True
+    lam = np.where(mask, rng.random((5, 5)), 0.0)
+    phi = np.where(mask, rng.random((5, 5)), 0.0)
+    qs = []
+    for k in range(1000):
+        r = rng.random()
+        if r < 0.03:    # jumps of Λ and Φ
+            lam = np.where(mask & (rng.random((5, 5)) < 0.4), rng.random((5, 5)) * 1.2, 0.0)
+            phi = np.where(mask, rng.random((5, 5)), 0.0)
+        elif r < 0.04:  # NaN gap
+            lam = lam.copy()
+            lam[rng.integers(5), rng.integers(5)] = np.nan
+        elif r < 0.06:
+            lam = np.where(np.isfinite(lam), lam, 0.5)
+        phi = np.clip(phi + np.where(mask, rng.normal(0, 0.01, (5, 5)), 0.0), 0.0, 1.0)
+        if k % 50 == 0:  # hands jump around, sometimes out of reach or unseen
+            c.set_hand_positions(left=rng.uniform([0.3, -0.6, 0.0], [1.3, 0.3, 0.9]),
+                                 right=None if rng.random() < 0.3 else
+                                 rng.uniform([0.3, -0.3, 0.0], [1.3, 0.6, 0.9]))
+        dphi = None if rng.random() < 0.5 else rng.normal(0, 2.0, (5, 5))
+        out = c.hold() if k % 300 < 20 else c.tick(lam, phi, dphi)
+        assert 0.0 <= out.gripper <= 0.04
+        qs.append(out.q_cmd)
+    check_limits(np.array(qs), Q_HOME, c.filter.limits)
+    assert c.rejected > 0
+
+
+def run_sweep(c, hand_fn, side='left'):
+    log = []
+    for t, lam, phi, dphi in handover_sweep(side=side):
+        left, right = hand_fn(t)
+        c.set_hand_positions(left=left, right=right)
+        out = c.tick(lam, phi, dphi)
+        log.append((t, out))
+    return log
+
+
+def at(log, t):
+    return min(log, key=lambda e: abs(e[0] - t))[1]
+
+
+def test_offer_follows_moving_hand(config, library):
+    c = make(config, library)
+
+    def hand(t):  # moves during the reach and the offer, still for the last 0.6 s
+        u = min(max((t - 5.0) / 4.4, 0.0), 1.0)
+        return np.array([0.55, -0.28, 0.36]) + u * np.array([0.12, 0.16, 0.08]), None
+
+    log = run_sweep(c, hand)
+    end = at(log, 9.99)   # end of the offer_left state (release starts at t = 10)
+    tcp = c.kin.fk(end.q_cmd)[0]
+    target = hand(9.99)[0] + [0.0, 0.0, 0.05]
+    assert np.linalg.norm(tcp - target) < 0.01
+    assert np.linalg.norm(target - [0.60, -0.20, 0.45]) > 0.05  # not the default offer pose
+    assert c.hand_status['left'] == 'converged'
+    check_limits(np.array([o.q_cmd for _, o in log]), Q_HOME, c.filter.limits)
+    assert np.max(np.abs(log[-1][1].q_cmd - Q_HOME)) < 0.01  # back home
+
+
+def test_gripper_grasps_and_releases(config, library):
+    c = make(config, library)
+    log = run_sweep(c, lambda t: (None, None), side='right')
+    g = {t: at(log, t).gripper for t in (0.4, 2.9, 3.1, 4.0, 5.2, 8.0, 9.9, 10.05, 11.0, 11.9)}
+    assert g[0.4] == pytest.approx(0.04) and g[2.9] == pytest.approx(0.04)
+    assert 0.0 < g[3.1] < 0.04                     # closing early in the grasp transition
+    assert g[4.0] < 1e-9 and g[5.2] < 1e-9 and g[8.0] < 1e-9 and g[9.9] < 1e-9
+    assert g[10.05] > 0.0                          # opening at the start of the release
+    assert g[11.0] == pytest.approx(0.04, abs=5e-4) and g[11.9] == pytest.approx(0.04, abs=5e-4)
+    # no hand seen: the default offer pose (right hand of a person at x = 1.1)
+    tcp = c.kin.fk(at(log, 9.99).q_cmd)[0]
+    assert np.linalg.norm(tcp - [0.60, 0.20, 0.45]) < 0.01
+    # at the object with the gripper down, at the end of the reach
+    tcp = c.kin.fk(at(log, 2.99).q_cmd)[0]
+    assert np.linalg.norm(tcp - [0.50, 0.0, 0.025]) < 0.01
+
+
+def test_unreachable_hand_goes_to_nearest_pose(config, library):
+    c = make(config, library)
+    far = np.array([1.4, -0.3, 0.4])
+    log = run_sweep(c, lambda t: (far, None))
+    assert c.hand_status['left'] == 'unreachable'
+    tcp = c.kin.fk(at(log, 9.99).q_cmd)[0]
+    goal = c.kin.fk(c.offer_joints['left'])[0]
+    assert np.linalg.norm(tcp - goal) < 0.01
+    assert np.linalg.norm(tcp - far) < np.linalg.norm(np.array([0.6, -0.2, 0.45]) - far) - 0.1
+
+
+def test_hold_and_invalid_input(config, library):
+    c = make(config, library)
+    lam = np.zeros((5, 5))
+    lam[2, 2] = 1.0
+    for _ in range(100):
+        out = c.tick(lam, np.zeros((5, 5)))
+    assert np.max(np.abs(out.dq_cmd)) > 0.05
+    bad = lam.copy()
+    bad[0, 0] = np.nan
+    out = c.tick(bad, np.zeros((5, 5)))
+    assert out.held and c.rejected == 1 and not out.components
+    for _ in range(250):
+        out = c.hold()
+    assert np.max(np.abs(out.dq_cmd)) < 1e-9 and np.max(np.abs(out.ddq_cmd)) < 1e-9
+    out = c.tick(np.zeros((5, 5)), np.zeros((5, 5)))  # no activation at all: hold
+    assert out.held and c.rejected == 2
