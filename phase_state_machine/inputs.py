@@ -9,7 +9,7 @@ import numpy as np
 from phase_state_machine.exceptions import GraphError, InputError
 from phase_state_machine.graph import ARROW, Graph
 
-__all__ = ['check_finite', 'check_state_vector', 'edge_values', 'state_values', 'speed_values']
+__all__ = ['check_magnitude', 'check_finite', 'check_state_vector', 'edge_values', 'state_values', 'speed_values']
 
 
 def check_finite(name: str, value: Any) -> float:
@@ -49,6 +49,14 @@ def _edge_key(graph: Graph, name: str, what: str) -> int:
         return graph.edge_index(name)
     except GraphError as exc:
         raise InputError(f'{what}: {exc}') from None
+
+
+def check_magnitude(what: str, values: np.ndarray, limit: Optional[float]) -> np.ndarray:
+    """Raise InputError if any ``|value| > limit`` (keeps the dynamics integrable)."""
+    if limit is not None and values.size and float(np.max(np.abs(values))) > limit:
+        raise InputError(f'{what}: |value| must be <= {limit:g}, got '
+                         f'{float(np.max(np.abs(values))):g}')
+    return values
 
 
 def edge_values(value: Any, graph: Graph, what: str, current: np.ndarray) -> np.ndarray:

@@ -15,11 +15,13 @@ import numpy as np
 
 from phase_state_machine.dynamics import (Model, coupling_entries, enslavement_term,
                                           speed_factor)
+from phase_state_machine.exceptions import NumericalError
 from phase_state_machine.params import PSMParams
 
 __all__ = ['Kernel', 'DENSE_MAX']
 
 DENSE_MAX = 48
+MAX_SUBSTEPS = 100000
 _CONVERGED = 1e-10
 
 
@@ -285,6 +287,9 @@ class Kernel:
     def advance(self, x: np.ndarray, dt: float) -> int:
         """Advance ``x`` in place by ``dt`` seconds; return the number of sub-steps used."""
         nsub = max(1, math.ceil(dt * self.kappa / self.max_substep - 1e-9))
+        if nsub > MAX_SUBSTEPS:
+            raise NumericalError(f'dt = {dt} s would need {nsub} sub-steps (stiffness '
+                                 f'{self.kappa:.3g} 1/s); use a smaller dt')
         h = dt / nsub
         for _ in range(nsub):
             if self.filtering:

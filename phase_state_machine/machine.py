@@ -16,14 +16,17 @@ from phase_state_machine.dynamics import Model
 from phase_state_machine.exceptions import InputError, NumericalError
 from phase_state_machine.graph import Graph, edge_name
 from phase_state_machine.hybrid import HybridCore
-from phase_state_machine.inputs import (check_finite, check_state_vector, edge_values,
-                                        speed_values, state_values)
+from phase_state_machine.inputs import (check_finite, check_magnitude, check_state_vector,
+                                        edge_values, speed_values, state_values)
 from phase_state_machine.kernel import Kernel
 from phase_state_machine.params import PSMParams
 
 __all__ = ['PhaseStateMachine']
 
 MODES = ('continuous', 'hybrid')
+MAX_BIAS = 1e3
+MAX_GREEDINESS = 1e3
+MAX_GAIN = 1e4
 
 
 class PhaseStateMachine:
@@ -177,7 +180,8 @@ class PhaseStateMachine:
     # -- inputs ---------------------------------------------------------------------------------
     def set_bias(self, bias: Any) -> None:
         """Set biases ``B[j, i]``: ``{'a->b': v}``, a per-successor vector (n,), or (n, n)."""
-        self._bias = edge_values(bias, self._graph, 'bias', self._bias)
+        self._bias = check_magnitude('bias', edge_values(bias, self._graph, 'bias', self._bias),
+                                     MAX_BIAS)
         self._kernel.set_bias(self._bias)
         if self._hybrid is not None:
             self._hybrid.b_target = self._bias.copy()
@@ -185,7 +189,9 @@ class PhaseStateMachine:
 
     def set_greediness(self, greediness: Any) -> None:
         """Set the greediness ``g`` per state: ``{'b': 2.0}`` or a vector (n,)."""
-        self._greed = state_values(greediness, self._graph, 'greediness', self._greed)
+        self._greed = check_magnitude(
+            'greediness', state_values(greediness, self._graph, 'greediness', self._greed),
+            MAX_GREEDINESS)
         self._kernel.set_greediness(self._greed)
         if self._hybrid is not None:
             self._hybrid.g = self._greed.copy()
@@ -219,6 +225,7 @@ class PhaseStateMachine:
                 gain[self._graph.edge_index(k)] = g
         else:
             gain = edge_values(gains, self._graph, 'phase_gain', self._pgain)
+        check_magnitude('phase_gain', gain, MAX_GAIN)
         if np.any(gain < 0.0):
             raise InputError(f'phase_gain values must be >= 0, got {gain.tolist()}')
         self._ptarget, self._pgain = tgt, gain
