@@ -1,0 +1,16 @@
+# Defaults of handover_controller (python -m handover_node.controller_node --ros-args
+# --params-file this_file). Structural parameters are read-only; the three timeouts can be
+# changed at run time (ros2 param set /handover_controller psm_timeout 0.2).
+handover_controller:
+  ros__parameters:
+    rate: 250.0                     # Hz, command rate (also the core's limit-filter tick)
+    motion_config: ''               # '' = the package's config/motion.yaml
+    arm_command_topic: /arm_controller/commands          # 7 joint positions (rad)
+    gripper_command_topic: /gripper_controller/commands  # 1 value: opening per finger (m)
+    tcp_pose_topic: /robot/tcp_pose # FK of the measured joints, every tick
+    frame_id: panda_link0           # accepted frame of /human/*_hand, frame of the TCP pose
+    use_named_velocity: true        # dPhi/dt from the velocities of /psm/named
+    psm_timeout: 0.1                # s, older Lambda/Phi: decelerate to a hold
+    joint_state_timeout: 0.1        # s, older /joint_states: decelerate to a hold
+    hand_timeout: 0.5               # s, older hand pose: dropped as a target (default offer)
+    diagnostics_period: 1.0         # s, wall time
