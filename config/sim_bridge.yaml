@@ -22,3 +22,6 @@ sim_bridge:
     grasp_radius: 0.025
     handover_radius: 0.08
     start_paused: false
+    # internal: this node publishes /clock; follow: step the physics to an external /clock
+    # (psm-bag-play --clock of a recorded bag).
+    clock_mode: internal

@@ -1,8 +1,11 @@
 """The ``sim_bridge`` node: the simulated Panda, object and person as a ROS 2 node.
 
-A thin adapter around :class:`sim_bridge.bridge_core.BridgeCore`. The node is the clock source:
-it does not use sim time itself, it loops on wall time paced by ``real_time_factor`` and publishes
-``/clock`` every control period.
+A thin adapter around :class:`sim_bridge.bridge_core.BridgeCore`. By default
+(``clock_mode: internal``) the node is the clock source: it does not use sim time itself, it loops
+on wall time paced by ``real_time_factor`` and publishes ``/clock`` every control period. With
+``clock_mode: follow`` another process owns ``/clock`` (``psm-bag-play --clock`` of a recorded
+bag): the node then steps the physics in whole control periods until it has caught up with the
+last received clock time, publishes no ``/clock`` and stamps its messages with that clock.
 """
 
 from __future__ import annotations
@@ -102,6 +105,13 @@ class SimBridgeNode(Node):
         if p['executor'] not in ('events', 'single'):
             raise ValueError(f"executor: expected 'events' or 'single', got {p['executor']!r}")
         self.executor_kind = p['executor']
+        if p['clock_mode'] not in ('internal', 'follow'):
+            raise ValueError(f"clock_mode: expected 'internal' or 'follow', got "
+                             f"{p['clock_mode']!r}")
+        self.follow = p['clock_mode'] == 'follow'
+        self._control_period = control_period
+        self._clock_offset: Optional[float] = None   # external clock - physics time (follow)
+        self._clock_target: Optional[float] = None   # physics time to catch up with (follow)
         self._clock_msg = Clock()
         self._names = self.core.sim.joint_names()
         self._wall_mark: Optional[tuple[float, float]] = None
@@ -120,12 +130,15 @@ class SimBridgeNode(Node):
         for part in ('torso', 'left_hand', 'right_hand'):
             self.create_subscription(PoseStamped, f'/human/{part}',
                                      lambda msg, part=part: self._on_human(part, msg), SENSOR)
+        if self.follow:
+            self.create_subscription(Clock, '/clock', self._on_clock, SENSOR)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/set_pause', self._on_pause)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f'sim_bridge ready: physics {p["physics_rate"]} Hz, control {p["control_rate"]} Hz, '
-            f'real_time_factor {p["real_time_factor"]}, paused {self.paused}')
+            f'real_time_factor {p["real_time_factor"]}, paused {self.paused}, '
+            f'clock {p["clock_mode"]}')
 
     def _declare_parameters(self) -> dict:
         """Declare every parameter with a descriptor; return their values."""
@@ -166,6 +179,10 @@ class SimBridgeNode(Node):
                                              0.3, ro)),
             'start_paused': (False, ParameterDescriptor(
                 description='start with the physics paused', read_only=ro)),
+            'clock_mode': ('internal', ParameterDescriptor(
+                description="'internal': publish /clock paced by real_time_factor; 'follow': "
+                            "step the physics to follow an external /clock (bag replay)",
+                read_only=ro, additional_constraints='one of: internal, follow')),
             'executor': ('events', ParameterDescriptor(
                 description="'events' (rclpy.experimental.EventsExecutor, about 7x cheaper per "
                             "loop tick) or 'single' (SingleThreadedExecutor)", read_only=ro,
@@ -210,6 +227,14 @@ class SimBridgeNode(Node):
         if not self.core.on_human(part, pos, quat if part == 'torso' else None):
             self.get_logger().warn(f'/human/{part} rejected', throttle_duration_sec=2.0)
 
+    def _on_clock(self, msg: Clock) -> None:
+        """Follow mode: remember the external clock time to catch up with."""
+        t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        if self._clock_offset is None or t - self._clock_offset < self.core.sim.time - 1e-9:
+            # first message, or the clock jumped back (a looping bag): restart the mapping
+            self._clock_offset = t - self.core.sim.time
+        self._clock_target = t - self._clock_offset
+
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
         """Reset to ``home`` with the object on the table."""
@@ -239,6 +264,9 @@ class SimBridgeNode(Node):
     def run(self, executor: Executor, until: Optional[float] = None) -> None:
         """Loop until shutdown (or wall time ``until``, monotonic): callbacks, ticks, publish."""
         while rclpy.ok(context=self.context) and (until is None or time.monotonic() < until):
+            if self.follow:
+                self._follow_step(executor)
+                continue
             if self.paused:
                 executor.spin_once(timeout_sec=0.05)
                 continue
@@ -250,6 +278,24 @@ class SimBridgeNode(Node):
             if self.paused:
                 continue
             self.tick()
+
+    def _follow_step(self, executor: Executor, max_ticks: int = 20) -> None:
+        """Follow mode: tick while the physics is a whole control period behind the clock."""
+        executor.spin_once(timeout_sec=0.0 if self._behind() else 0.01)
+        for _ in range(max_ticks):
+            if self.paused or not self._behind():
+                break
+            self.tick()
+            executor.spin_once(timeout_sec=0.0)
+
+    def _behind(self) -> bool:
+        """Return True if the physics lags the external clock by a control period or more."""
+        return self._clock_target is not None and \
+            self.core.sim.time + self._control_period <= self._clock_target + 1e-9
+
+    def _stamp_time(self) -> float:
+        """Return the time to stamp messages with: physics time, plus the external offset."""
+        return self.core.sim.time + (self._clock_offset or 0.0)
 
     def tick(self) -> None:
         """Advance one control period and publish what is due."""
@@ -271,9 +317,10 @@ class SimBridgeNode(Node):
 
     def _publish_state(self, force: bool = False) -> None:
         """Publish /clock and, when due, /joint_states and /object/pose."""
-        sim, t = self.core.sim, self.core.sim.time
-        self._clock_msg.clock = seconds_to_stamp(t)
-        self.pub_clock.publish(self._clock_msg)
+        sim, t = self.core.sim, self._stamp_time()
+        if not self.follow:
+            self._clock_msg.clock = seconds_to_stamp(t)
+            self.pub_clock.publish(self._clock_msg)
         if force or self.core.publish_joint_states_now():
             self.pub_joints.publish(joint_state_msg(
                 self._names, sim.joint_positions(), sim.joint_velocities(), sim.joint_efforts(),

@@ -1,0 +1,247 @@
+"""Plain-Python bringup of the simulated handover (`launch` is not installable here).
+
+Starts the same executables with the same parameter files as `launch/handover.launch.py`, each
+as its own process on the caller's ROS domain, plus the MCAP recorder:
+
+- `sim_bridge` (MuJoCo, the `/clock` source; started paused),
+- `human_sim` (the scripted person, or `psm-bag-play --clock` of a recorded pose bag, in which
+  case the bridge follows that clock),
+- `psm_node`, `handover_controller` (on simulated time),
+- `psm-bag-record` (every topic into `<run>/bag`).
+
+When every node is up the bridge is un-paused; the run lasts the scenario's duration in
+simulated time, with a progress line per simulated second, then everything is stopped with
+SIGINT (the recorder last, so the bag is complete).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import sys
+import time
+from typing import Callable, Optional, Sequence
+
+from psm_tools.procs import NodeProcess, python_module_cmd, stop_all
+
+__all__ = ['Bringup', 'config_dir', 'NODE_NAMES']
+
+NODE_NAMES = ('sim_bridge', 'human_sim', 'psm_node', 'handover_controller')
+
+
+def config_dir() -> pathlib.Path:
+    """Return the package's config directory (installed share dir, else the source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = pathlib.Path(get_package_share_directory('psm_handover')) / 'config'
+        if path.is_dir():
+            return path
+    except Exception:  # noqa: BLE001 - no ament index in a plain venv: use the source tree
+        pass
+    return pathlib.Path(__file__).resolve().parents[1] / 'config'
+
+
+def _ros_args(params_file: pathlib.Path, **overrides) -> list:
+    args = ['--ros-args', '--params-file', str(params_file)]
+    for key, value in overrides.items():
+        if isinstance(value, bool):
+            value = 'true' if value else 'false'
+        args += ['-p', f'{key}:={value}']
+    return args
+
+
+class Bringup:
+    """Start, run and stop the simulated handover as separate ROS 2 processes.
+
+    Parameters
+    ----------
+    run_dir : path
+        Folder for the bag and the per-process logs.
+    scenario : str
+        Scenario file (or name in config/scenarios), for `human_sim` and the duration.
+    behaviour : str
+        'psm' or 'fsm'.
+    real_time_factor : float
+        Simulation speed (1.0 = real time).
+    pose_bag : path, optional
+        Play the person's poses from this bag (with `/clock`) instead of running `human_sim`.
+    record : bool
+        Record every topic into `<run_dir>/bag`.
+    echo : bool
+        Print the nodes' output as it comes.
+    """
+
+    def __init__(self, run_dir: str | pathlib.Path, scenario: str, behaviour: str = 'psm',
+                 real_time_factor: float = 1.0, pose_bag: Optional[str] = None,
+                 record: bool = True, echo: bool = False,
+                 env: Optional[dict] = None) -> None:
+        """Prepare the bringup; nothing is started yet."""
+        self.run_dir = pathlib.Path(run_dir)
+        self.scenario = scenario
+        self.behaviour = behaviour
+        self.rtf = float(real_time_factor)
+        self.pose_bag = pose_bag
+        self.record = record
+        self.echo = echo
+        self.env = dict(env or {})
+        self.procs: list[NodeProcess] = []
+        self.bag_dir = self.run_dir / 'bag'
+
+    # --------------------------------------------------------------------------- processes
+    def _start(self, name: str, cmd: Sequence[str]) -> NodeProcess:
+        proc = NodeProcess(cmd, name=name, env=self.env,
+                           log_path=self.run_dir / 'logs' / f'{name}.log', echo=self.echo)
+        self.procs.append(proc)
+        return proc
+
+    def start(self, timeout: float = 60.0) -> None:
+        """Start the recorder and the nodes, wait until all are up, then un-pause the physics."""
+        cfg = config_dir()
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        follow = self.pose_bag is not None
+        if self.record:
+            self._start('recorder', python_module_cmd(
+                'psm_tools.bag_record', '--out', str(self.bag_dir), '--all',
+                '--ros-args', '-p', 'use_sim_time:=true'))
+        self._start('sim_bridge', python_module_cmd(
+            'sim_bridge.bridge_node', *_ros_args(
+                cfg / 'sim_bridge.yaml', real_time_factor=self.rtf, start_paused=not follow,
+                **({'clock_mode': 'follow'} if follow else {}))))
+        self._start('psm_node', python_module_cmd(
+            'handover_node.psm_node', *_ros_args(cfg / 'psm_node.yaml', use_sim_time=True,
+                                                 behaviour=self.behaviour)))
+        self._start('handover_controller', python_module_cmd(
+            'handover_node.controller_node', *_ros_args(cfg / 'handover_controller.yaml',
+                                                        use_sim_time=True)))
+        if not follow:
+            self._start('human_sim', python_module_cmd(
+                'sim_bridge.human_sim_node', *_ros_args(
+                    cfg / 'human_sim.yaml', use_sim_time=True, scenario=self.scenario,
+                    exit_at_end=False)))
+        self._wait_nodes(timeout)
+        if follow:
+            self._start('bag_play', python_module_cmd(
+                'psm_tools.bag_play', str(self.pose_bag), '--clock', '--rate', str(self.rtf)))
+        else:
+            self._unpause()
+
+    def _wait_nodes(self, timeout: float) -> None:
+        """Wait until every started node is visible in the ROS graph."""
+        import rclpy
+        from psm_tools.waiting import wait_for
+        expected = {p.name for p in self.procs} - {'recorder'}
+        if self.record:
+            expected.add('psm_bag_record')
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node('psm_bringup_probe', context=context)
+        try:
+            def up() -> bool:
+                for p in self.procs:
+                    if not p.running():
+                        raise RuntimeError(f'{p.name} exited with code {p.returncode}:\n'
+                                           + '\n'.join(p.lines[-30:]))
+                return expected <= set(node.get_node_names())
+            wait_for(up, timeout=timeout, period=0.2)
+        finally:
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+
+    def _unpause(self) -> None:
+        """Call the bridge's ~/set_pause service with False."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from std_srvs.srv import SetBool
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node('psm_bringup_unpause', context=context)
+        try:
+            client = node.create_client(SetBool, '/sim_bridge/set_pause')
+            if not client.wait_for_service(timeout_sec=20.0):
+                raise RuntimeError('/sim_bridge/set_pause did not appear')
+            future = client.call_async(SetBool.Request(data=False))
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            executor.spin_until_future_complete(future, timeout_sec=20.0)
+            executor.shutdown()
+            if not future.done() or not future.result().success:
+                raise RuntimeError('could not un-pause the simulator')
+        finally:
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+
+    # --------------------------------------------------------------------------- running
+    def run(self, duration: float, progress: Optional[Callable[[float, str], None]] = None,
+            wall_timeout: Optional[float] = None) -> float:
+        """Wait until `duration` s of simulated time have passed; return the last sim time seen.
+
+        `progress(t, state)` is called about once per simulated second with the PSM's
+        `/psm/state`. Raises RuntimeError if a node dies or the clock stalls past `wall_timeout`.
+        """
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import String
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = rclpy.create_node('psm_bringup_monitor', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        seen = {'t': 0.0, 'state': ''}
+        node.create_subscription(Clock, '/clock', lambda m: seen.__setitem__(
+            't', m.clock.sec + 1e-9 * m.clock.nanosec), 10)
+        node.create_subscription(String, '/psm/state',
+                                 lambda m: seen.__setitem__('state', m.data), 10)
+        limit = wall_timeout if wall_timeout is not None else 3.0 * duration / max(
+            self.rtf, 0.05) + 60.0
+        start = time.monotonic()
+        next_report = 1.0
+        try:
+            while seen['t'] < duration:
+                executor.spin_once(timeout_sec=0.05)
+                for p in self.procs:
+                    if not p.running() and p.name not in ('bag_play',):
+                        raise RuntimeError(f'{p.name} exited with code {p.returncode}:\n'
+                                           + '\n'.join(p.lines[-30:]))
+                if time.monotonic() - start > limit:
+                    raise RuntimeError(f'simulated time stalled at {seen["t"]:.2f} s')
+                if progress is not None and seen['t'] >= next_report:
+                    progress(seen['t'], seen['state'])
+                    next_report = float(int(seen['t']) + 1)
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.shutdown(context=context)
+        return seen['t']
+
+    def stop(self) -> dict:
+        """Stop the nodes, then the recorder (so the bag holds everything); return exit codes."""
+        nodes = [p for p in self.procs if p.name != 'recorder']
+        codes = stop_all(list(reversed(nodes)), timeout=10.0)
+        codes.update(stop_all([p for p in self.procs if p.name == 'recorder'], timeout=20.0))
+        return codes
+
+    def __enter__(self) -> 'Bringup':
+        """Return self; the processes start with :meth:`start`."""
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """Stop whatever is still running."""
+        if any(p.running() for p in self.procs):
+            self.stop()
+
+
+def _print_progress(duration: float):
+    def report(t: float, state: str) -> None:
+        bar = '#' * int(30 * min(t / duration, 1.0))
+        print(f'\r[{bar:30s}] {t:5.1f}/{duration:.0f} s  {state[:60]:60s}', end='',
+              file=sys.stderr, flush=True)
+    return report
+
+
+if __name__ == '__main__':  # a quick manual run: python -m psm_tools.bringup SCENARIO
+    scen = sys.argv[1] if len(sys.argv) > 1 else 'left_hand'
+    b = Bringup(pathlib.Path('runs') / f'bringup_{os.getpid()}', scen, echo=True)
+    with b:
+        b.start()
+        b.run(20.0, _print_progress(20.0))

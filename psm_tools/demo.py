@@ -1,0 +1,138 @@
+"""The main job (`make demo`): the simulated handover as ROS 2 nodes, recorded, plotted, rendered.
+
+Starts every node (see :mod:`psm_tools.bringup`), runs one scenario in MuJoCo on simulated time,
+records every topic into an MCAP bag, and writes into one run folder:
+
+- `bag/`: the rosbag2 (MCAP) recording of every topic,
+- `lambda_phi.png`: cues, activations Λ and phases Φ over time, with events,
+- `joints.png`: joint commands against the Panda's position limits, and limit ratios,
+- `handover.mp4`: a rendered video of the run (needs EGL or OSMesa),
+- `summary.md` / `summary.json`: outcome, hand, handover time, reaction times, limits,
+- `logs/`: every process's output.
+
+Usage: `psm-handover-demo [--scenario FILE|NAME] [--behaviour psm|fsm] [--rtf 1.0] [--out runs]`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import pathlib
+import subprocess
+import sys
+from typing import Optional, Sequence
+
+__all__ = ['main', 'resolve_scenario', 'summary_markdown']
+
+
+def resolve_scenario(name: str) -> pathlib.Path:
+    """Return the scenario file for a path or a name in config/scenarios."""
+    from psm_tools.bringup import config_dir
+    path = pathlib.Path(name)
+    if path.is_file():
+        return path
+    candidate = config_dir() / 'scenarios' / f'{name}.yaml'
+    if candidate.is_file():
+        return candidate
+    names = sorted(p.stem for p in (config_dir() / 'scenarios').glob('*.yaml'))
+    raise SystemExit(f'error: no scenario {name!r} (a file, or one of: {", ".join(names)})')
+
+
+def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
+    """Return the run's summary table in markdown."""
+    lr = metrics['limit_ratio']
+    ht = metrics['handover_time_s']
+    rows = [('scenario', metrics['scenario']), ('behaviour', metrics['behaviour']),
+            ('outcome (physics)', metrics['outcome']),
+            ('expected', metrics.get('expected_outcome') or '–'),
+            ('handover time (sim s)', '–' if ht is None else f'{ht:.2f}'),
+            ('reversed reaches', str(metrics['reversals']))]
+    for r in metrics['reactions']:
+        lat = r['latency_s']
+        text = 'no reaction within 5 s' if lat is None else f'{lat * 1000:.0f} ms'
+        if 'travel_towards_person_m' in r:
+            text += f', went on {100 * r["travel_towards_person_m"]:.1f} cm towards the person'
+        rows.append((f'reaction to "{r["cue"]}" at {r["t"]:.2f} s', text))
+    rows += [('max velocity / limit', f'{lr["velocity"]:.2f}'),
+             ('max acceleration / limit', f'{lr["acceleration"]:.2f}'),
+             ('max jerk / limit', f'{lr["jerk"]:.2f}'),
+             ('min position margin (rad)', f'{metrics["min_position_margin_rad"]:.3f}'),
+             ('end-effector path (m)', f'{metrics["path_length_m"]:.2f}'),
+             ('run folder', str(run_dir))]
+    lines = ['| quantity | value |', '|---|---|'] + [f'| {a} | {b} |' for a, b in rows]
+    return '\n'.join(lines)
+
+
+def _render(bag: pathlib.Path, out: pathlib.Path) -> Optional[str]:
+    """Render the bag into a video in a subprocess; return a message if it could not be made."""
+    proc = subprocess.run([sys.executable, '-m', 'sim_bridge.render', str(bag), '--out', str(out)],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        return (proc.stderr.strip().splitlines() or ['rendering failed'])[-1]
+    return None
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the demo; return the exit code."""
+    parser = argparse.ArgumentParser(prog='psm-handover-demo', description=__doc__.split('\n')[0])
+    parser.add_argument('--scenario', default='switch_left_to_right',
+                        help='scenario file or name in config/scenarios')
+    parser.add_argument('--behaviour', choices=('psm', 'fsm'), default='psm')
+    parser.add_argument('--rtf', type=float, default=1.0, help='real-time factor of the sim')
+    parser.add_argument('--out', default='runs', help='parent folder of the run folder')
+    parser.add_argument('--no-video', action='store_true', help='skip rendering the video')
+    parser.add_argument('--echo', action='store_true', help="print the nodes' output")
+    args = parser.parse_args(argv)
+    from handover_node.motion_config import MotionConfig
+    from psm_tools.analysis import summarize
+    from psm_tools.bag_analysis import load_run
+    from psm_tools.bringup import Bringup, _print_progress
+    from psm_tools.plots import plot_activations_phases, plot_joints
+    from sim_bridge.human import load_scenario
+
+    path = resolve_scenario(args.scenario)
+    scenario = load_scenario(path)
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    run_dir = pathlib.Path(args.out) / f'{stamp}_{scenario.name}_{args.behaviour}'
+    print(f'psm_handover demo: scenario {scenario.name} ({scenario.duration:.0f} s simulated), '
+          f'behaviour {args.behaviour}, run folder {run_dir}', flush=True)
+    with Bringup(run_dir, str(path), behaviour=args.behaviour, real_time_factor=args.rtf,
+                 echo=args.echo) as bringup:
+        print('starting nodes: sim_bridge, human_sim, psm_node, handover_controller, recorder',
+              flush=True)
+        bringup.start()
+        bringup.run(scenario.duration, _print_progress(scenario.duration))
+        print(file=sys.stderr)
+        codes = bringup.stop()
+    bad = {k: v for k, v in codes.items() if v not in (0, -2, 130)}
+    if bad:
+        print(f'warning: processes exited with {bad}; see {run_dir / "logs"}', file=sys.stderr)
+    print('analysing the bag ...', flush=True)
+    run = load_run(bringup.bag_dir)
+    dt = 1.0 / MotionConfig.from_yaml().command_rate  # the stream as the robot consumes it
+    metrics = summarize(run.log, dt)
+    metrics.update(scenario=scenario.name, behaviour=args.behaviour,
+                   expected_outcome=scenario.outcome, topics=run.topics)
+    plot_activations_phases(run.log, run_dir / 'lambda_phi.png',
+                            title=f'{scenario.name} ({args.behaviour}): cues, Λ and Φ',
+                            cue_names=run.cue_names, cues=run.cues)
+    plot_joints(run.log, dt, run_dir / 'joints.png',
+                title=f'{scenario.name} ({args.behaviour}): joint commands and Panda limits')
+    table = summary_markdown(metrics, run_dir)
+    (run_dir / 'summary.md').write_text(table + '\n')
+    (run_dir / 'summary.json').write_text(json.dumps(metrics, indent=1) + '\n')
+    video = run_dir / 'handover.mp4'
+    if not args.no_video:
+        print('rendering the video ...', flush=True)
+        problem = _render(bringup.bag_dir, video)
+        if problem:
+            print(f'video skipped: {problem}', file=sys.stderr)
+    print(table)
+    print(f'\nresults in {run_dir}/: bag/, lambda_phi.png, joints.png, summary.md'
+          + (', handover.mp4' if video.exists() else ''))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
