@@ -120,8 +120,8 @@ def rho0_matvec(y: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarra
     return alpha * (yb - yb.sum()) - alpha * alpha * float(np.dot(y, 1.0 / (beta * alpha)))
 
 
-def coupling_entries(model: Model, g: np.ndarray) -> tuple[np.ndarray, np.ndarray,
-                                                          np.ndarray, np.ndarray]:
+def coupling_entries(model: Model,
+                     g: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return the sparse entries of ``ρΔ ∘ (T + G)`` for greediness ``g``.
 
     Returns

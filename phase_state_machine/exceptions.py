@@ -1,4 +1,4 @@
-"""Exceptions of the phase-state machine; each subclasses a builtin so callers can catch broadly."""
+"""Exceptions of the phase-state machine; each subclasses a builtin (callers catch broadly)."""
 
 __all__ = ['GraphError', 'ParameterError', 'InputError', 'NumericalError']
 

@@ -150,12 +150,12 @@ class Graph:
     # -- queries ------------------------------------------------------------------------------
     @property
     def n(self) -> int:
-        """Number of states."""
+        """Return the number of states."""
         return len(self._states)
 
     @property
     def n_edges(self) -> int:
-        """Number of transitions."""
+        """Return the number of transitions."""
         return len(self._edges)
 
     @property

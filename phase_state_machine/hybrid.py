@@ -125,19 +125,19 @@ class HybridCore:
             self.rate = 0.0
 
     def _edge_now(self) -> Optional[int]:
-        """Index of the running transition in the current model (None if it was removed)."""
+        """Return the running transition's index in the current model (None if removed)."""
         i, j = self.edge_ij
         hit = np.flatnonzero((self.model.src == i) & (self.model.dst == j))
         return int(hit[0]) if hit.size else None
 
     def _duration(self, e: Optional[int]) -> float:
-        """Nominal duration of edge ``e`` (or of the removed edge that is running)."""
+        """Return the nominal duration of edge ``e`` (or of a removed running edge)."""
         if e is not None:
             return float(self.durations[e])
         return float(self._last_duration)
 
     def _choose(self) -> Optional[int]:
-        """The out-edge of the current state with the largest drive above threshold, if any."""
+        """Pick the out-edge of the current state with the largest drive above threshold."""
         out = np.flatnonzero(self.model.src == self.state)
         if out.size == 0:
             return None
@@ -152,7 +152,7 @@ class HybridCore:
 
     # -- outputs ----------------------------------------------------------------------------
     def x(self) -> np.ndarray:
-        """A state vector consistent with the outputs (on the transition's circle)."""
+        """Return a state vector consistent with the outputs (on the transition's circle)."""
         x = np.zeros(self.model.n)
         be = self.model.beta
         if self.edge_ij is None:

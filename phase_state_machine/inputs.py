@@ -9,7 +9,8 @@ import numpy as np
 from phase_state_machine.exceptions import GraphError, InputError
 from phase_state_machine.graph import ARROW, Graph
 
-__all__ = ['check_magnitude', 'check_finite', 'check_state_vector', 'edge_values', 'state_values', 'speed_values']
+__all__ = ['check_magnitude', 'check_finite', 'check_state_vector', 'edge_values',
+           'state_values', 'speed_values']
 
 
 def check_finite(name: str, value: Any) -> float:

@@ -115,12 +115,12 @@ class Kernel:
 
     # -- coefficient caches -----------------------------------------------------------------------
     def _refresh_filtering(self) -> None:
-        """Filtering is active while a filtered input differs from its target."""
+        """Mark filtering active while a filtered input differs from its target."""
         self.filtering = self.tau > 0.0 and (not np.array_equal(self.g, self.g_target) or
                                              not np.array_equal(self.b, self.b_target))
 
     def _update_kappa(self) -> None:
-        """Stiffness bound (1/s) that sets the number of Euler sub-steps."""
+        """Update the stiffness bound (1/s) that sets the number of Euler sub-steps."""
         gmax = max(float(np.max(np.abs(self.g_target))), float(np.max(np.abs(self.g))))
         amax = 0.0
         if self.speed_e.size:

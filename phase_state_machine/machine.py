@@ -271,12 +271,12 @@ class PhaseStateMachine:
     # -- outputs --------------------------------------------------------------------------------
     @property
     def graph(self) -> Graph:
-        """The current graph."""
+        """Return the current graph."""
         return self._graph
 
     @property
     def params(self) -> PSMParams:
-        """The parameters."""
+        """Return the parameters."""
         return self._params
 
     @property
@@ -306,7 +306,7 @@ class PhaseStateMachine:
 
     @property
     def filtered_inputs(self) -> tuple[np.ndarray, np.ndarray]:
-        """The low-passed (bias per edge, greediness per state) the dynamics use now."""
+        """Return the low-passed (bias per edge, greediness per state) the dynamics use."""
         if self._hybrid is not None:
             return self._hybrid.b.copy(), self._greed.copy()
         return self._kernel.b.copy(), self._kernel.g.copy()
@@ -334,7 +334,7 @@ class PhaseStateMachine:
         return (x1 - h.x()) / dp * h.rate
 
     def _edge_outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Cached per-edge Λ, Φ, dΦ/dt."""
+        """Return the per-edge Λ, Φ, dΦ/dt (cached per step)."""
         if 'edges' not in self._cache:
             if self._hybrid is not None:
                 self._cache['edges'] = self._hybrid.edge_outputs()

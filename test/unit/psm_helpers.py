@@ -45,7 +45,7 @@ def dominant_sequence(st: np.ndarray, names: list[str], level: float = 0.9) -> l
 
 
 def fork_machine(g_init, bias=(1e-3, 0.8e-3), **kw) -> PhaseStateMachine:
-    """A biased fork machine at state a."""
+    """Return a biased fork machine at state a."""
     psm = PhaseStateMachine(fork(), PSMParams(alpha=10.0, **kw))
     psm.set_greediness(g_init)
     psm.set_bias({'a->b': bias[0], 'a->c': bias[1]})

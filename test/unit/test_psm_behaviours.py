@@ -68,7 +68,7 @@ def coactive_time(g):
 
 
 def test_5_greediness_decisive_reluctant_halt_reverse():
-    """g = 8 decides early, g < 1 mixes longer; g = 0 halts; g = -1 and -2 reverse."""
+    """Greediness: g = 8 decides early, g < 1 mixes longer; 0 halts; -1 and -2 reverse."""
     t1, t8, t05 = coactive_time(1.0), coactive_time(8.0), coactive_time(0.5)
     assert t8 < 0.8 * t1 and t05 > 1.5 * t1
     ratios = {}
@@ -90,8 +90,11 @@ def test_5_greediness_decisive_reluctant_halt_reverse():
 
 
 def test_6_asymmetric_greediness_reconsiders():
-    """Mid-transition towards b, asymmetric g makes it go to c: [0,0,1] reluctantly (b halts),
-    [0,0.5,2] depending on how certain it was, [0,-1,20] aggressively (b backtracks)."""
+    """Mid-transition towards b, asymmetric g makes the machine reconsider and go to c.
+
+    [0, 0, 1] reluctantly (b halts), [0, 0.5, 2] depending on how certain it was,
+    [0, -1, 20] aggressively (b backtracks).
+    """
     out = {}
     for gnew in ((0, 0, 1), (0, 0.5, 2), (0, -1, 20)):
         psm = fork_machine([1, 1, 1], bias=(1e-3, 1e-4))

@@ -12,7 +12,7 @@ from psm_helpers import ring
 
 
 def random_graph(rng, n, p=0.3):
-    """A random graph with some bidirectional pairs and siblings."""
+    """Return a random graph with some bidirectional pairs and siblings."""
     names = [f'q{k}' for k in range(n)]
     edges = [(names[i], names[j]) for i in range(n) for j in range(n)
              if i != j and rng.random() < p]

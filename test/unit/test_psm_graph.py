@@ -79,7 +79,7 @@ def test_unknown_names_raise_graph_error():
     ({'filter_time_constant': 'x'}, 'filter_time_constant must be a number'),
 ])
 def test_params_errors(kwargs, match):
-    """PSMParams validates each field and names it."""
+    """Check that PSMParams validates each field and names it."""
     with pytest.raises(ParameterError, match=match):
         PSMParams(**kwargs)
 
