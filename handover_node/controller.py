@@ -39,6 +39,7 @@ class ControllerOutput:
         Normalised weight of every active component (empty when holding).
     held : bool
         True when the tick decelerated to a hold (stale or invalid input).
+
     """
 
     q_cmd: np.ndarray
@@ -77,6 +78,8 @@ class HandoverController:
     library : MotionLibrary, optional
         Learned primitives (learned from ``config`` when None, about 0.4 s).
     kinematics : PandaKinematics, optional
+        Shared kinematics (built with the configured margin when None).
+
     """
 
     def __init__(self, config: MotionConfig, states: list[str],
@@ -143,7 +146,7 @@ class HandoverController:
 
     @property
     def offer_joints(self) -> dict[str, np.ndarray]:
-        """Current joint goal of each hand side (IK of the hand, or the default offer pose)."""
+        """Return the joint goal of each hand side (IK of the hand, or the default offer pose)."""
         return {s: h.q.copy() for s, h in self._hands.items()}
 
     @property

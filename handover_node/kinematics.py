@@ -68,6 +68,9 @@ class PandaKinematics:
         Joint position margin (rad) kept from Franka's limits by the IK.
     finger : float
         Finger opening (m) used for the two finger joints (does not affect the TCP).
+    urdf : str or Path, optional
+        URDF file (default: the installed example-robot-data Panda).
+
     """
 
     def __init__(self, margin: float = 0.05, finger: float = 0.04,
@@ -140,8 +143,18 @@ class PandaKinematics:
             TCP orientation; position-only IK when None.
         q_seed : ndarray, shape (7,), optional
             Start configuration (default ``Q_HOME``).
+        tol, rot_tol : float
+            Convergence tolerances on the position (m) and rotation (rad) errors.
+        max_iter : int
+            Iteration budget per attempt.
+        damping : float
+            Damping λ of the least squares step.
+        rot_weight : float
+            Weight (m/rad) of the rotation error against the position error.
         restarts : int
             Extra attempts from seeded random configurations when the first does not converge.
+        seed : int
+            Seed of the restart configurations.
 
         Returns
         -------
@@ -151,6 +164,7 @@ class PandaKinematics:
             for 15 iterations) away from the target: q is the nearest reachable pose found;
             ``FAILED`` when the iteration budget ran out without settling (q is then the best
             iterate).
+
         """
         p_t = np.asarray(target_pos, dtype=float).reshape(-1)
         if p_t.shape != (3,) or not np.all(np.isfinite(p_t)):

@@ -105,6 +105,7 @@ class LimitFilter:
         Gains ``kp``, ``kv``, ``target_margin`` and ``velocity_feedforward``.
     guard : float
         Extra position reserve (rad) of the braking curve.
+
     """
 
     def __init__(self, limits: JointLimits, dt: float, cfg: LimitConfig = LimitConfig(),
@@ -130,11 +131,14 @@ class LimitFilter:
 
     @property
     def ready(self) -> bool:
-        """True after :meth:`reset`."""
+        """Tell whether :meth:`reset` has been called."""
         return self._ready
 
     def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
-        """Start from the measured state ``(q, q̇, q̈ = 0)``; q̇ is clipped to the velocity limit."""
+        """Start from the measured state ``(q, q̇, q̈ = 0)``; q̇ is clipped to the velocity limit.
+
+        Raises ValueError on a non-finite or wrongly sized q or dq.
+        """
         q = np.asarray(q, dtype=float).reshape(-1)
         if q.shape != (7,) or not np.all(np.isfinite(q)):
             raise ValueError(f'q must be a finite (7,) vector, got {q}')

@@ -54,6 +54,12 @@ def mix(means: np.ndarray, covs: np.ndarray, weights: np.ndarray, method: str = 
 
     Parameters
     ----------
+    means : ndarray, shape (K, d)
+        Component means.
+    covs : ndarray, shape (K, d, d)
+        Component covariances (positive definite after adding ``min_var``).
+    weights : ndarray, shape (K,)
+        Non-negative activations; normalised here.
     method : {'regularised', 'product'}
         See the module docstring.
     min_var : float
@@ -62,6 +68,7 @@ def mix(means: np.ndarray, covs: np.ndarray, weights: np.ndarray, method: str = 
         Component mean velocities, mixed with the same gains.
     exponent : float
         ``p`` of the regularised form (precision ``λ^p Σ⁻¹``).
+
     """
     if method not in METHODS:
         raise ValueError(f'method must be one of {METHODS}, got {method!r}')
@@ -109,6 +116,7 @@ def _eye(d: int) -> np.ndarray:
     if d not in _EYES:
         _EYES[d] = np.eye(d)
     return _EYES[d]
+
 
 def goal_pull(goal_cov: np.ndarray, other_cov: np.ndarray, goal_weight: float,
               method: str, min_var: float = 0.0, exponent: float = 2.0) -> float:

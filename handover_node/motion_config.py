@@ -59,7 +59,7 @@ class GripperProfile:
                              f'{self.z0}, {self.z1}')
 
     def value(self, z: float) -> float:
-        """Opening (m) at phase z."""
+        """Return the opening (m) at phase z."""
         s = min(max((z - self.z0) / (self.z1 - self.z0), 0.0), 1.0)
         s = s * s * (3.0 - 2.0 * s)
         return self.start + (self.end - self.start) * s

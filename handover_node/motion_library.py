@@ -27,6 +27,7 @@ class MotionLibrary:
         Default joint goal of every state (the key pose of the state).
     primitives : dict of str to ProMP
         ``'from->to'`` → ProMP over the 7 arm joints.
+
     """
 
     config: MotionConfig

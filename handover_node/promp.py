@@ -33,7 +33,7 @@ def basis(z: np.ndarray | float, n_basis: int, width: float) -> np.ndarray:
 
 
 def basis_derivative(z: np.ndarray | float, n_basis: int, width: float) -> np.ndarray:
-    """Derivative ``dψ/dz`` of the normalised basis, shape ``z.shape + (n_basis,)``."""
+    """Return the derivative ``dψ/dz`` of the normalised basis, shape ``z.shape + (n_basis,)``."""
     b, db = _raw(z, n_basis, width)
     s = b.sum(axis=-1, keepdims=True)
     ds = db.sum(axis=-1, keepdims=True)
@@ -50,6 +50,7 @@ class ProMP:
     n_dof, n_basis : int
     width : float
         Basis variance ``h`` in phase units² (``b = exp(-(z - c)² / 2h)``).
+
     """
 
     def __init__(self, mean_w: np.ndarray, cov_w: np.ndarray, n_dof: int, n_basis: int,
@@ -94,10 +95,15 @@ class ProMP:
             Phase samples in [0, 1] (shared by all demos).
         demos : list of ndarray, shape (T, n_dof)
             At least 2 demonstrations.
+        n_basis : int
+            Number of basis functions (centres evenly spaced on [0, 1]).
+        width : float, optional
+            Basis variance (default: the squared centre spacing).
         ridge : float
             Ridge term of the per-demo weight regression.
         cov_reg : float
             Added to the diagonal of the weight covariance (rad²), keeps it positive definite.
+
         """
         z = np.asarray(phases, dtype=float).reshape(-1)
         if len(demos) < 2:
