@@ -124,9 +124,12 @@ class HandoverController:
 
     # ------------------------------------------------------------------ inputs
     def reset(self, q_measured: np.ndarray, dq_measured: np.ndarray | None = None,
-              gripper: float | None = None) -> None:
-        """Start the command stream at the measured joint state (never jump to a target)."""
-        self.filter.reset(q_measured, dq_measured)
+              gripper: float | None = None, ddq: np.ndarray | None = None) -> None:
+        """Start the command stream at the measured joint state (never jump to a target).
+
+        ``ddq`` (default 0) lets a new core continue a previous command stream seamlessly.
+        """
+        self.filter.reset(q_measured, dq_measured, ddq)
         g = self.config.gripper.open if gripper is None else float(gripper)
         self._gripper = min(max(g, 0.0), 0.04) if np.isfinite(g) else self.config.gripper.open
 

@@ -134,10 +134,13 @@ class LimitFilter:
         """Tell whether :meth:`reset` has been called."""
         return self._ready
 
-    def reset(self, q: np.ndarray, dq: np.ndarray | None = None) -> None:
-        """Start from the measured state ``(q, q̇, q̈ = 0)``; q̇ is clipped to the velocity limit.
+    def reset(self, q: np.ndarray, dq: np.ndarray | None = None,
+              ddq: np.ndarray | None = None) -> None:
+        """Start from the measured state ``(q, q̇, q̈)`` (q̇, q̈ default 0, clipped to the limits).
 
-        Raises ValueError on a non-finite or wrongly sized q or dq.
+        Raises ValueError on a non-finite or wrongly sized q, dq or ddq. The limits are
+        guaranteed from states the filter can brake from (see the module docstring); a measured
+        state moving fast right at a position limit cannot be helped.
         """
         q = np.asarray(q, dtype=float).reshape(-1)
         if q.shape != (7,) or not np.all(np.isfinite(q)):
@@ -145,10 +148,13 @@ class LimitFilter:
         v = np.zeros(7) if dq is None else np.asarray(dq, dtype=float).reshape(-1)
         if v.shape != (7,) or not np.all(np.isfinite(v)):
             raise ValueError(f'dq must be a finite (7,) vector, got {dq}')
+        acc = np.zeros(7) if ddq is None else np.asarray(ddq, dtype=float).reshape(-1)
+        if acc.shape != (7,) or not np.all(np.isfinite(acc)):
+            raise ValueError(f'ddq must be a finite (7,) vector, got {ddq}')
         self.p = q.copy()
         self.v = np.clip(v, -self.limits.v_max, self.limits.v_max)
-        self.a = np.zeros(7)
-        self._p, self._v, self._a = self.p.tolist(), self.v.tolist(), [0.0] * 7
+        self.a = np.clip(acc, -self.limits.a_max, self.limits.a_max)
+        self._p, self._v, self._a = self.p.tolist(), self.v.tolist(), self.a.tolist()
         self._ready = True
 
     def step(self, q_ref: np.ndarray | None, dq_ref: np.ndarray | None = None

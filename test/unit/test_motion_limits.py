@@ -82,3 +82,18 @@ def test_bad_input_raises():
         filt.reset(np.full(7, np.nan))
     with pytest.raises(ValueError, match='dt'):
         LimitFilter(JointLimits.franka(), 0.0)
+
+
+def test_reset_with_acceleration_continues_smoothly():
+    lim = JointLimits.franka(LimitConfig())
+    dt = 0.004
+    a = LimitFilter(lim, dt)
+    a.reset(np.array([0, 0, 0, -1.5, 0, 1.5, 0.0]))
+    target = np.array([0.5, -0.4, 0.3, -2.0, 0.2, 2.0, -0.5])
+    for _ in range(30):
+        a.step(target)
+    b = LimitFilter(lim, dt)
+    b.reset(a.p, a.v, a.a)
+    assert np.allclose(b.step(target)[0], a.step(target)[0])
+    with pytest.raises(ValueError, match='ddq'):
+        b.reset(a.p, a.v, np.zeros(3))
