@@ -230,10 +230,13 @@ class SimBridgeNode(Node):
     def _on_clock(self, msg: Clock) -> None:
         """Follow mode: remember the external clock time to catch up with."""
         t = msg.clock.sec + 1e-9 * msg.clock.nanosec
-        if self._clock_offset is None or t - self._clock_offset < self.core.sim.time - 1e-9:
+        first = self._clock_offset is None
+        if first or t - self._clock_offset < self.core.sim.time - 1e-9:
             # first message, or the clock jumped back (a looping bag): restart the mapping
             self._clock_offset = t - self.core.sim.time
         self._clock_target = t - self._clock_offset
+        if first:
+            self._publish_state(force=True)  # the robot's state at the start of the clock
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -258,7 +261,10 @@ class SimBridgeNode(Node):
     # -- loop ------------------------------------------------------------------------------------
     def make_executor(self) -> Executor:
         """Return a new executor of the kind the ``executor`` parameter names."""
-        kind = EventsExecutor if self.executor_kind == 'events' else SingleThreadedExecutor
+        # Follow mode needs spin_once(0) to return at once while the physics catches up; the
+        # EventsExecutor's spin_once(0) waited for the next event there (one tick per /clock).
+        events = self.executor_kind == 'events' and not self.follow
+        kind = EventsExecutor if events else SingleThreadedExecutor
         return kind(context=self.context)
 
     def run(self, executor: Executor, until: Optional[float] = None) -> None:

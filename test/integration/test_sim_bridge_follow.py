@@ -33,15 +33,23 @@ def test_physics_follows_external_clock_and_publishes_none():
         probe.spin(0.5)
         assert not probe.joints, 'joint states published before any /clock'
         assert not probe.clock, 'the follower must not publish /clock itself'
-        probe.wait(lambda: clock_pub.get_subscription_count() > 0, 20.0,
-                   'the bridge subscribing /clock')
-        # an external clock starting at 100 s, advancing 2 s in 10 ms steps
         start = 100.0
+
+        def started() -> bool:
+            clock_pub.publish(Clock(clock=seconds_to_stamp(start)))
+            return bool(probe.joints)
+        probe.wait(started, 20.0, 'the first joint state, at the first /clock')
+        assert abs(_stamp(probe.joints[0]) - start) < 1e-6
+        # the external clock advances 2 s in 10 ms steps
         for k in range(201):
             clock_pub.publish(Clock(clock=seconds_to_stamp(start + 0.01 * k)))
             probe.spin(0.005)
-        probe.wait(lambda: probe.joints and _stamp(probe.joints[-1]) >= start + 1.95, 20.0,
-                   'joint states up to the external clock')
+
+        def caught_up() -> bool:
+            # the clock rests at its last value (re-sent: /clock is best effort for the bridge)
+            clock_pub.publish(Clock(clock=seconds_to_stamp(start + 2.0)))
+            return bool(probe.joints) and _stamp(probe.joints[-1]) >= start + 1.99
+        probe.wait(caught_up, 20.0, 'joint states up to the external clock')
         stamps = [_stamp(m) for m in probe.joints]
         assert min(stamps) >= start - 1e-6
         assert max(stamps) <= start + 2.0 + 1e-6, 'physics ran ahead of the external clock'
