@@ -189,6 +189,7 @@ class HandoverControllerNode(Node):
         self.held_ticks = 0
         self.overruns = 0
         self.core_times = TickTimes()
+        self.core_cpu_times = TickTimes()
         self.tick_times = TickTimes()
         self.period = 1.0 / self.cfg.rate
 
@@ -374,7 +375,7 @@ class HandoverControllerNode(Node):
                  for s, p in self._hands.items()}
         core.set_hand_positions(hands['left'], hands['right'])
         reason = self._stale_reason(now)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         if reason:
             out = core.hold()
         else:
@@ -385,6 +386,7 @@ class HandoverControllerNode(Node):
             if out.held:
                 reason = 'no positive activation'
         self.core_times.add(time.perf_counter() - t0)
+        self.core_cpu_times.add(time.thread_time() - c0)
         self.hold_reason = reason
         self.last = out
         self.pub_arm.publish(cc.set_command(self._msg_arm, out.q_cmd))
@@ -425,18 +427,16 @@ class HandoverControllerNode(Node):
         if self.last is not None and self.last.components:
             name, w = max(self.last.components.items(), key=lambda kv: kv[1])
             values['dominant'] = f'{name} {w:.3f}'
-        core_p50, core_p99 = self.core_times.percentiles_ms()
-        p50, p99 = self.tick_times.percentiles_ms()
-        values['tick.core_p50_ms'] = f'{core_p50:.3f}'
-        values['tick.core_p99_ms'] = f'{core_p99:.3f}'
-        values['tick.p50_ms'] = f'{p50:.3f}'
-        values['tick.p99_ms'] = f'{p99:.3f}'
+        for key, times in (('tick.core', self.core_times), ('tick.core_cpu', self.core_cpu_times),
+                           ('tick.callback', self.tick_times)):
+            p50, p99 = times.percentiles_ms()
+            values[f'{key}_p50_ms'] = f'{p50:.3f}'
+            values[f'{key}_p99_ms'] = f'{p99:.3f}'
+            times.clear()
         values['ticks'] = self.ticks
         values['tick.rate'] = f'{self._diag_ticks / window:.1f}'
         values['tick.overruns'] = self.overruns
         self._diag_ticks = 0
-        self.core_times.clear()
-        self.tick_times.clear()
         if self.graph_error:
             level, message = DiagnosticStatus.ERROR, f'graph rejected: {self.graph_error}'
         elif held:
