@@ -24,7 +24,7 @@ from typing import Callable, Optional, Sequence
 
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all
 
-__all__ = ['Bringup', 'config_dir', 'NODE_NAMES']
+__all__ = ['Bringup', 'config_dir', 'unpause_sim', 'NODE_NAMES']
 
 NODE_NAMES = ('sim_bridge', 'human_sim', 'psm_node', 'handover_controller')
 
@@ -48,6 +48,30 @@ def _ros_args(params_file: pathlib.Path, **overrides) -> list:
             value = 'true' if value else 'false'
         args += ['-p', f'{key}:={value}']
     return args
+
+
+def unpause_sim(timeout: float = 20.0) -> None:
+    """Call the bridge's ~/set_pause service with False."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from std_srvs.srv import SetBool
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('psm_bringup_unpause', context=context)
+    try:
+        client = node.create_client(SetBool, '/sim_bridge/set_pause')
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise RuntimeError('/sim_bridge/set_pause did not appear')
+        future = client.call_async(SetBool.Request(data=False))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.spin_until_future_complete(future, timeout_sec=timeout)
+        executor.shutdown()
+        if not future.done() or not future.result().success:
+            raise RuntimeError('could not un-pause the simulator')
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
 
 
 class Bringup:
@@ -123,7 +147,7 @@ class Bringup:
             self._start('bag_play', python_module_cmd(
                 'psm_tools.bag_play', str(self.pose_bag), '--clock', '--rate', str(self.rtf)))
         else:
-            self._unpause()
+            unpause_sim()
 
     def _wait_nodes(self, timeout: float) -> None:
         """Wait until every started node is visible in the ROS graph."""
@@ -143,29 +167,6 @@ class Bringup:
                                            + '\n'.join(p.lines[-30:]))
                 return expected <= set(node.get_node_names())
             wait_for(up, timeout=timeout, period=0.2)
-        finally:
-            node.destroy_node()
-            rclpy.shutdown(context=context)
-
-    def _unpause(self) -> None:
-        """Call the bridge's ~/set_pause service with False."""
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from std_srvs.srv import SetBool
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        node = rclpy.create_node('psm_bringup_unpause', context=context)
-        try:
-            client = node.create_client(SetBool, '/sim_bridge/set_pause')
-            if not client.wait_for_service(timeout_sec=20.0):
-                raise RuntimeError('/sim_bridge/set_pause did not appear')
-            future = client.call_async(SetBool.Request(data=False))
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(node)
-            executor.spin_until_future_complete(future, timeout_sec=20.0)
-            executor.shutdown()
-            if not future.done() or not future.result().success:
-                raise RuntimeError('could not un-pause the simulator')
         finally:
             node.destroy_node()
             rclpy.shutdown(context=context)
