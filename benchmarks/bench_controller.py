@@ -53,9 +53,9 @@ class UncachedController(HandoverController):
 
 
 def run(config: MotionConfig, library: MotionLibrary, repeat: int,
-        cls: type = HandoverController) -> np.ndarray:
-    """Per-tick times (ms) of ``repeat`` sweeps."""
-    times = []
+        cls: type = HandoverController) -> tuple[np.ndarray, np.ndarray]:
+    """Per-tick wall and thread-CPU times (ms) of ``repeat`` sweeps."""
+    times, cpu = [], []
     script = list(handover_sweep(rate=config.command_rate))
     for _ in range(repeat):
         c = cls(config, HANDOVER_STATES, HANDOVER_TRANSITIONS, library)
@@ -63,11 +63,12 @@ def run(config: MotionConfig, library: MotionLibrary, repeat: int,
         gc.collect()
         for t, lam, phi, dphi in script:
             hand = hand_path(t)
-            t0 = time.perf_counter_ns()
+            t0, c0 = time.perf_counter_ns(), time.thread_time_ns()
             c.set_hand_positions(left=hand, right=None)
             c.tick(lam, phi, dphi)
             times.append(time.perf_counter_ns() - t0)
-    return np.array(times) * 1e-6
+            cpu.append(time.thread_time_ns() - c0)
+    return np.array(times) * 1e-6, np.array(cpu) * 1e-6
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,16 +88,22 @@ def main(argv: list[str] | None = None) -> int:
     }
     rows = []
     for name, (c, cls) in variants.items():
-        ms = run(c, lib, args.repeat, cls)
-        rows.append((name, ms))
+        ms, cpu = run(c, lib, args.repeat, cls)
+        rows.append((name, ms, cpu))
     ref = np.percentile(rows[0][1], 99)
+    ref_cpu = np.percentile(rows[0][2], 99)
     print(f'Controller tick at {cfg.command_rate:.0f} Hz, {len(rows[0][1])} ticks per variant '
           f'(scripted handover sweep, moving hand); target p99 <= 1 ms\n')
-    print('| variant | p50 (ms) | p99 (ms) | max (ms) | p99 / shipped p99 |')
-    print('|---|---|---|---|---|')
-    for name, ms in rows:
+    print('| variant | p50 (ms) | p99 (ms) | max (ms) | p99 / shipped | CPU p50 | CPU p99 | '
+          'CPU p99 / shipped |')
+    print('|---|---|---|---|---|---|---|---|')
+    for name, ms, cpu in rows:
         p50, p99 = np.percentile(ms, [50, 99])
-        print(f'| {name} | {p50:.3f} | {p99:.3f} | {ms.max():.3f} | {p99 / ref:.2f} |')
+        c50, c99 = np.percentile(cpu, [50, 99])
+        print(f'| {name} | {p50:.3f} | {p99:.3f} | {ms.max():.3f} | {p99 / ref:.2f} | '
+              f'{c50:.3f} | {c99:.3f} | {c99 / ref_cpu:.2f} |')
+    print('\n(wall = perf_counter, includes preemption on a shared machine; CPU = thread CPU '
+          'time of the tick)')
     print(f'\nLearning all {len(lib.primitives)} primitives at start-up: {learn_s:.3f} s\n')
     # pull of a tight goal at weight 0.1 against a transition ProMP mid-way
     other = lib.primitives['holding->offer_left'].cov(0.5)
