@@ -239,8 +239,9 @@ class HandoverControllerNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _age(self, which: str, now: float) -> float:
-        """Return the age (s) of the latest accepted input (inf if never; 0 after a clock jump)."""
-        return max(now - self._arrival[which], 0.0)
+        """Return the age (s) of the latest accepted input (inf if never or if time went back)."""
+        age = now - self._arrival[which]
+        return age if age >= 0.0 else math.inf
 
     def _reject(self, which: str, exc: cc.InputRejected) -> None:
         """Count a rejected input (and log it, throttled)."""

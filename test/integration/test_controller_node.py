@@ -26,6 +26,7 @@ from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
 
@@ -110,6 +111,7 @@ class Rig:
         self.hands: Callable[[float], Dict[str, object]] = lambda t: {}
         self.joints_on = False
         self.echo = True
+        self.sim_time: Optional[float] = None  # publish /clock (s) while not None
         self.t0: Optional[float] = None
         self.commands: List[Tuple[float, np.ndarray]] = []
         self.grippers: List[float] = []
@@ -124,6 +126,8 @@ class Rig:
         self.pub_phase = n.create_publisher(Float64MultiArray, '/psm/phases', RELIABLE_QOS)
         self.pub_named = n.create_publisher(JointState, '/psm/named', RELIABLE_QOS)
         self.pub_joints = n.create_publisher(JointState, '/joint_states', RELIABLE_QOS)
+        self.pub_clock = n.create_publisher(Clock, '/clock', RELIABLE_QOS)
+        self._rate = rate
         self.pub_hand = {s: n.create_publisher(PoseStamped, f'/human/{s}_hand', SENSOR_QOS)
                          for s in ('left', 'right')}
         self.sub_arm = n.create_subscription(Float64MultiArray, '/arm_controller/commands',
@@ -164,6 +168,12 @@ class Rig:
     def _publish(self) -> None:
         """Publish the scripted Λ/Φ, the hands and the joint state of this moment."""
         stamp = self.node.get_clock().now().to_msg()
+        if self.sim_time is not None:
+            self.sim_time += 1.0 / self._rate
+            msg = Clock()
+            msg.clock.sec = int(self.sim_time)
+            msg.clock.nanosec = int(round((self.sim_time % 1.0) * 1e9)) % 1_000_000_000
+            self.pub_clock.publish(msg)
         if self.joints_on:
             with self.lock:
                 if self.echo and self.commands:
@@ -461,3 +471,22 @@ def test_bad_inputs_are_rejected_and_counted(rig_node) -> None:
     os.kill(proc.pid, signal.SIGTERM)
     code = proc.wait(10.0)
     assert code == 0, f'exit code {code} on SIGTERM\n{proc.output}'
+
+
+def test_sim_time_drives_the_ticks(rig_node) -> None:
+    """With use_sim_time the ticks follow /clock: no clock, no new commands (and no stale hold)."""
+    rig, proc = rig_node(Q_HOME, '-p', 'use_sim_time:=true')
+    rig.sim_time = 100.0
+    rig.joints_on = True
+    rig.script = lambda t: state_frame('home')
+    rig.start()
+    assert wait_for(lambda: rig.command_array().shape[0] > 30, 10.0, 0.05), 'no commands'
+    rig.sim_time = None
+    time.sleep(0.3)
+    n_paused = rig.command_array().shape[0]
+    time.sleep(0.7)
+    assert rig.command_array().shape[0] == n_paused, 'commands while /clock is paused'
+    rig.sim_time = 200.0
+    assert wait_for(lambda: rig.command_array().shape[0] > n_paused + 30, 10.0, 0.05)
+    _, values = rig.wait_diag(lambda v: int(v['ticks']) > 0, 3.0, 'diagnostics')
+    assert float(values['joint_states.age']) < 1.0, values['joint_states.age']
