@@ -110,6 +110,7 @@ class Bringup:
         self.env = dict(env or {})
         self.procs: list[NodeProcess] = []
         self.bag_dir = self.run_dir / 'bag'
+        self.clock_rate = 500.0  # /clock of a replayed bag: the bridge's own control rate
 
     # --------------------------------------------------------------------------- processes
     def _start(self, name: str, cmd: Sequence[str]) -> NodeProcess:
@@ -145,7 +146,8 @@ class Bringup:
         self._wait_nodes(timeout)
         if follow:
             self._start('bag_play', python_module_cmd(
-                'psm_tools.bag_play', str(self.pose_bag), '--clock', '--rate', str(self.rtf)))
+                'psm_tools.bag_play', str(self.pose_bag), '--clock', str(self.clock_rate),
+                '--rate', str(self.rtf), '--wait-subscribers', '20', '--quiet'))
         else:
             unpause_sim()
 
