@@ -43,11 +43,20 @@ class MotionLibrary:
         rng = np.random.default_rng(config.demos.seed)
         prims = {}
         pc = config.promp
+        goals = {s.name: key[s.pose].copy() for s in config.states.values()}
+        var = config.hand.via_std ** 2
         for name, spec in config.transitions.items():
             z, demos = demonstrate(spec, config, kin, key, rng)
-            prims[name] = ProMP.learn(z, demos, n_basis=pc.n_basis, ridge=pc.ridge,
-                                      cov_reg=pc.cov_reg)
-        goals = {s.name: key[s.pose].copy() for s in config.states.values()}
+            prim = ProMP.learn(z, demos, n_basis=pc.n_basis, ridge=pc.ridge, cov_reg=pc.cov_reg)
+            # Pin the ends at fixed states to their goals, so that a completing transition hands
+            # over to its successor's goal without a step (the demos' mean misses it by a few
+            # mm). Ends at hand-following states stay free: the controller conditions them on
+            # the perceived hand, which needs the prior's spread there.
+            for phase, state in zip((0.0, 1.0), name.split('->')):
+                spec_s = config.states.get(state)
+                if spec_s is not None and spec_s.hand is None:
+                    prim = prim.condition(phase, goals[state], var)
+            prims[name] = prim
         return cls(config, key, goals, prims)
 
     def save(self, directory: str | pathlib.Path) -> None:

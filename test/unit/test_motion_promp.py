@@ -116,3 +116,13 @@ def test_bad_inputs():
         p.condition(0.5, np.array([np.nan, 0.0]), 1e-4)
     with pytest.raises(ValueError, match='width'):
         ProMP(p.mean_w, p.cov_w, 2, 15, 0.0)
+
+
+def test_primitive_ends_meet_fixed_state_goals(library):
+    """A transition's mean starts and ends on the goals of fixed (not hand-following) states."""
+    cfg = library.config
+    for name, prim in library.primitives.items():
+        for phase, state in zip((0.0, 1.0), name.split('->')):
+            if cfg.states[state].hand is None:
+                err = np.max(np.abs(prim.mean(phase) - library.state_goals[state]))
+                assert err < 1e-3, f'{name} at phase {phase}: {err:.4f} rad from {state}'
