@@ -175,10 +175,14 @@ class CueEstimator:
         self.accepted: Dict[str, int] = {k: 0 for k in INPUTS}
         self.rejected: Dict[str, Dict[str, int]] = {
             k: {r: 0 for r in REJECT_REASONS} for k in INPUTS}
+        self._cached: Optional[Dict[str, float]] = None
+        self._cached_until = -math.inf
+        self._cached_from = math.inf
 
     def set_config(self, config: CueConfig) -> None:
         """Replace the thresholds (already validated by the dataclass)."""
         self.config = config
+        self._cached = None
 
     def update(self, which: str, pos: Sequence[float], quat_xyzw: Sequence[float],
                stamp: float, frame_id: Optional[str] = None) -> Optional[str]:
@@ -212,6 +216,7 @@ class CueEstimator:
         self._samples[which] = _Sample(np.array(pos, dtype=float),
                                        np.array(quat_xyzw, dtype=float), float(stamp))
         self.accepted[which] += 1
+        self._cached = None
         return None
 
     def age(self, which: str, now: float) -> float:
@@ -228,7 +233,22 @@ class CueEstimator:
                                 self.age(which, now))
 
     def cues(self, now: float) -> Dict[str, float]:
-        """Return all cues, in ``CUE_NAMES`` order, at time ``now`` in seconds."""
+        """Return all cues, in ``CUE_NAMES`` order, at time ``now`` in seconds.
+
+        The result is cached while no pose arrives and every received input stays younger
+        than the stale timeout (then only the freshness could change it, and it is 1).
+        """
+        if self._cached is not None and self._cached_from <= now < self._cached_until:
+            return dict(self._cached)
+        out = self._compute(now)
+        stamps = [s.stamp for s in self._samples.values() if s is not None]
+        self._cached = dict(out)
+        self._cached_from = max(stamps) if stamps else -math.inf
+        self._cached_until = (min(stamps) + self.config.stale_timeout if stamps else math.inf)
+        return out
+
+    def _compute(self, now: float) -> Dict[str, float]:
+        """Compute the cues at ``now`` (see the module docstring)."""
         c = self.config
         out = dict.fromkeys(CUE_NAMES, 0.0)
         torso = self._samples['torso']

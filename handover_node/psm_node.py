@@ -24,7 +24,8 @@ from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
@@ -66,7 +67,8 @@ class PSMNode(Node):
     = the package's ``config/handover.yaml``, read-only), ``behaviour`` ('psm' | 'fsm',
     read-only), ``frame_id`` / ``tcp_frame_ids`` (accepted frames, read-only), ``stamp_source``
     ('arrival' | 'header': the time a pose counts from, read-only), ``max_dt`` (s, read-only),
-    ``diagnostics_period`` (s, read-only), ``cues.<threshold>`` and ``gains.<name>`` (run time).
+    ``diagnostics_period`` (s, read-only), ``executor`` ('events' | 'single', read-only),
+    ``cues.<threshold>`` and ``gains.<name>`` (run time).
 
     Subscriptions: ``/human/torso``, ``/human/left_hand``, ``/human/right_hand`` (PoseStamped,
     best effort), ``/robot/tcp_pose`` (PoseStamped, reliable).
@@ -96,6 +98,13 @@ class PSMNode(Node):
             "Pose time for staleness: 'arrival' (node clock on receipt) or 'header'", **ro)
         max_dt = self._declare('max_dt', 0.1, 'Longest PSM step per tick (s)',
                                floating_point_range=_float_range(1e-4, 10.0), **ro)
+        self.executor_kind = self._declare(
+            'executor', 'events',
+            "'events' (rclpy EventsExecutor, about 3x less CPU) or 'single' "
+            '(SingleThreadedExecutor)', **ro)
+        if self.executor_kind not in ('events', 'single'):
+            raise ConfigError("parameter executor: expected 'events' or 'single', got "
+                              f'{self.executor_kind!r}')
         diag_period = self._declare('diagnostics_period', 1.0,
                                     '/diagnostics period (s, wall time)',
                                     floating_point_range=_float_range(0.05, 60.0), **ro)
@@ -305,11 +314,18 @@ def main(args: Optional[list] = None) -> int:
         print(f'psm_node: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
+    if node.executor_kind == 'events':
+        executor = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():  # EventsExecutor.spin() blocks signals here: spin in short slices
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

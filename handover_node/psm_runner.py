@@ -161,11 +161,15 @@ class HandoverPSM:
         irreversible switching; the discrete baseline).
     max_dt : float
         Longer ticks (s) are clipped to this (a paused clock must not jump the dynamics).
+    exact_phase_velocity : bool
+        Take dPhi/dt from the core's drift (exact, about 60 us a tick) instead of the backward
+        difference of the phases over the tick (default; what the 250 Hz node publishes).
 
     """
 
     def __init__(self, config: HandoverConfig, cue_config: Optional[CueConfig] = None,
-                 behaviour: str = 'psm', max_dt: float = 0.1) -> None:
+                 behaviour: str = 'psm', max_dt: float = 0.1,
+                 exact_phase_velocity: bool = False) -> None:
         """Build the graph, the PSM and the mapping; ConfigError names the failing field."""
         from phase_state_machine import Graph, PSMParams, PhaseStateMachine
         if behaviour not in BEHAVIOURS:
@@ -176,6 +180,8 @@ class HandoverPSM:
         self.config = config
         self.behaviour = behaviour
         self.max_dt = float(max_dt)
+        self.exact_phase_velocity = bool(exact_phase_velocity)
+        self._prev_phi: Optional[np.ndarray] = None
         try:
             self.graph = Graph.from_dict(dict(config.graph))
         except (ValueError, TypeError, KeyError) as exc:
@@ -218,10 +224,8 @@ class HandoverPSM:
         self._pred = np.array([self.states.index(a) for a, _ in self.transitions], dtype=int)
         self._bias_matrix = np.zeros((n, n))
         self._diag = np.arange(n)
-        self._last_bias: Optional[np.ndarray] = None
         self._inputs_key: Optional[tuple] = None
         self._inputs_value: Tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
-        self._last_greed: Optional[np.ndarray] = None
         self._release_edges = {f'{s}->{config.home}': s for s in config.release_states
                                if f'{s}->{config.home}' in self.edge_names}
         self._counting = False
@@ -257,16 +261,23 @@ class HandoverPSM:
     # --- stepping -----------------------------------------------------------------------------
     def inputs(self, now: float) -> Tuple[Dict[str, float], np.ndarray, np.ndarray]:
         """Return ``(cues, bias per edge, greediness per state)`` at time ``now`` (s)."""
+        cues, bias, greed, _ = self._inputs(now)
+        return cues, bias.copy(), greed.copy()
+
+    def _inputs(self, now: float) -> Tuple[Dict[str, float], np.ndarray, np.ndarray, bool]:
+        """Return the inputs and whether they changed since the last call (cached arrays)."""
         cues = self.cue_estimator.cues(now)
-        key = (tuple(cues.values()), tuple(self.mapping.gains.values()))
-        if key != self._inputs_key:
+        done = self.handovers >= self.config.max_handovers
+        key = (tuple(cues.values()), tuple(self.mapping.gains.values()), done)
+        changed = key != self._inputs_key
+        if changed:
             self._inputs_key = key
-            self._inputs_value = self.mapping.evaluate(cues)
-        bias, greed = (v.copy() for v in self._inputs_value)
-        if self.handovers >= self.config.max_handovers:
-            bias[self._start_edges] = 0.0
-            greed[self._start_targets] = self.config.done_greediness
-        return cues, bias, greed
+            bias, greed = self.mapping.evaluate(cues)
+            if done:
+                bias[self._start_edges] = 0.0
+                greed[self._start_targets] = self.config.done_greediness
+            self._inputs_value = (bias, greed)
+        return (cues, *self._inputs_value, changed)
 
     def tick(self, now: float, dt: float) -> PSMOutputs:
         """Compute the cues at ``now``, map them to B and g, advance the PSM by ``dt`` (s).
@@ -276,21 +287,25 @@ class HandoverPSM:
         if not (math.isfinite(now) and math.isfinite(dt)):
             raise ValueError(f'now/dt: expected finite numbers, got {now!r}, {dt!r}')
         self.now = float(now)
-        cues, bias, greed = self.inputs(now)
-        if self._last_bias is None or not np.array_equal(bias, self._last_bias):
+        cues, bias, greed, changed = self._inputs(now)
+        if changed:
             self._bias_matrix[self._succ, self._pred] = bias
             self.psm.set_bias(self._bias_matrix)
-            self._last_bias = bias
-        if self._last_greed is None or not np.array_equal(greed, self._last_greed):
             self.psm.set_greediness(greed)
-            self._last_greed = greed
         dt = min(float(dt), self.max_dt)
         if dt > 0.0:
             self.psm.step(dt)
         psm = self.psm
         lam = psm.edge_activations
         phi = psm.edge_phases
-        dphi = psm.edge_phase_velocities
+        if self.exact_phase_velocity:
+            dphi = psm.edge_phase_velocities
+        elif dt > 0.0 and self._prev_phi is not None:
+            dphi = (phi - self._prev_phi) / dt
+        else:
+            dphi = np.zeros_like(phi)
+        if dt > 0.0:
+            self._prev_phi = phi
         st = psm.state_activations
         n = len(self.states)
         act = np.zeros((n, n))
@@ -309,7 +324,8 @@ class HandoverPSM:
         self._count(dominant)
         return PSMOutputs(
             t=float(psm.t), now=float(now),
-            cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias, greediness=greed,
+            cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias.copy(),
+            greediness=greed.copy(),
             activations=act, phases=phases, phase_velocities=vel, edge_activations=lam,
             edge_phases=phi, edge_phase_velocities=dphi, state_activations=st,
             dominant=dominant, handovers=self.handovers, last_handover=self.last_handover)

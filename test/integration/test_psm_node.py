@@ -97,7 +97,7 @@ def test_outputs_layout_and_decisions(node_and_harness):
 
 
 def test_bad_input_is_counted_and_stale_input_aborts(node_and_harness):
-    """NaN / wrong-frame poses are counted and ignored; silence mid-reach aborts to holding."""
+    """Check that bad poses are counted and ignored, and that silence mid-reach aborts."""
     proc, h = node_and_harness
     assert wait_for(state_is(h, 'state holding'), 20.0), (h.last_state(), proc.output)
     stamp = h.node.get_clock().now().to_msg()

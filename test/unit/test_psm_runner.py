@@ -205,7 +205,7 @@ def test_contact_releases_and_goes_home_once():
     hand = hand_position(1.1, 0.0, math.pi, 1.0, 'left')
 
     def tcp(t, psm):
-        """The TCP sits at the hand while offering, else far away."""
+        """Put the TCP at the hand while offering, else far away."""
         s = psm.psm.state_activations[psm.states.index('offer_left')]
         return hand + [0.0, 0.0, 0.05] if s > 0.5 else np.array([0.3, 0.0, 0.4])
     r.tcp = tcp

@@ -1,0 +1,274 @@
+#!/usr/bin/env python3
+"""Benchmark psm_node: pose-to-output latency and CPU share at 250 Hz, against a bare baseline.
+
+Latency: the driver publishes a person at 30 Hz and every ``--toggle`` seconds steps the left
+hand between down (extension cue 0) and fully out (cue 1). The first ``/psm/cues`` message whose
+``extension_left`` shows the new value identifies the tick that used the pose; the latency is the
+arrival time, at the driver, of the ``/psm/named`` message (stamped Lambda/Phi) of that same tick
+(same header stamp) minus the time the pose was published. ``/psm/activations`` and
+``/psm/phases`` of the tick are published just before ``/psm/named``, so this bounds their latency
+too. Both clocks are the driver's ``time.monotonic()``: the figure includes DDS delivery both ways,
+the wait for the next tick (uniform in one period) and the driver's own executor delay.
+
+CPU: ``psutil`` CPU percent of the node process (of one core) over the streaming window.
+
+Baseline, in the same run: a bare rclpy node (``--baseline-node``) with the same subscriptions,
+the same timer rate and the same five publications per tick (cues from the same CueEstimator),
+but no mapping and no phase-state machine. Targets: p99 <= one period + 1 ms, CPU < 15 %.
+
+Usage: ``python benchmarks/bench_psm_node.py [--duration 20] [--rate 250] [--json OUT]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+from typing import Dict, List, Optional
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+import psutil  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.experimental import EventsExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from handover_node import conversions as conv  # noqa: E402
+from handover_node.cues import CUE_NAMES, CueEstimator  # noqa: E402
+from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
+from psm_tools.procs import NodeProcess  # noqa: E402
+
+
+class BaselineNode(Node):
+    """The same endpoints and per-tick publications as psm_node, without mapping and PSM."""
+
+    def __init__(self, rate: float) -> None:
+        """Create subscriptions, publishers and the timer."""
+        super().__init__('psm_node_baseline')
+        from geometry_msgs.msg import PoseStamped
+        self.cues = CueEstimator()
+        states = ['home', 'at_object', 'holding', 'offer_left', 'offer_right']
+        self.n = len(states)
+        self.m_act = conv.make_matrix_msg(self.n)
+        self.m_phase = conv.make_matrix_msg(self.n)
+        self.m_named = conv.make_joint_state([f'e{k}' for k in range(8)] + states)
+        self.m_cues = conv.make_joint_state(CUE_NAMES)
+        self.p_act = self.create_publisher(Float64MultiArray, '/psm/activations', RELIABLE_QOS)
+        self.p_phase = self.create_publisher(Float64MultiArray, '/psm/phases', RELIABLE_QOS)
+        self.p_named = self.create_publisher(JointState, '/psm/named', RELIABLE_QOS)
+        self.p_cues = self.create_publisher(JointState, '/psm/cues', RELIABLE_QOS)
+        self.p_state = self.create_publisher(String, '/psm/state', RELIABLE_QOS)
+        self.p_graph = self.create_publisher(String, '/psm/graph', LATCHED_QOS)
+        self.p_graph.publish(conv.graph_msg(states, []))
+        for which in ('torso', 'left_hand', 'right_hand'):
+            self.create_subscription(PoseStamped, f'/human/{which}',
+                                     lambda m, w=which: self._on_pose(w, m), SENSOR_QOS)
+        self.eye = np.eye(self.n)
+        self.zero = np.zeros((self.n, self.n))
+        self.buf = np.zeros((3, 13))
+        self.create_timer(1.0 / rate, self._tick)
+        self.get_logger().info('psm_node: baseline')
+
+    def _on_pose(self, which: str, msg) -> None:
+        """Store the pose in the cue estimator."""
+        pos, quat, _, frame = conv.pose_to_tuple(msg)
+        self.cues.update(which, pos, quat, self.get_clock().now().nanoseconds * 1e-9, frame)
+
+    def _tick(self) -> None:
+        """Publish the five per-tick messages."""
+        stamp = self.get_clock().now()
+        cues = self.cues.cues(stamp.nanoseconds * 1e-9)
+        self.p_act.publish(conv.set_matrix(self.m_act, self.eye))
+        self.p_phase.publish(conv.set_matrix(self.m_phase, self.zero))
+        s = stamp.to_msg()
+        self.p_named.publish(conv.set_joint_state(self.m_named, s, *self.buf))
+        self.p_cues.publish(conv.set_joint_state(self.m_cues, s, [cues[k] for k in CUE_NAMES]))
+        self.p_state.publish(String(data='state home activation=1.000'))
+
+
+def run_baseline_node(rate: float, executor_kind: str) -> int:
+    """Run the baseline node until SIGINT/SIGTERM (same executor loop as psm_node)."""
+    rclpy.init()
+    node = BaselineNode(rate)
+    executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+class Driver:
+    """Publishes the toggling person and measures latencies from the outputs."""
+
+    def __init__(self, node: Node, toggle: float) -> None:
+        """Create endpoints (the person stands ready at 1.1 m, facing the robot)."""
+        from geometry_msgs.msg import PoseStamped
+        self.node = node
+        self.PoseStamped = PoseStamped
+        self.toggle = toggle
+        self.pubs = {w: node.create_publisher(PoseStamped, f'/human/{w}', SENSOR_QOS)
+                     for w in ('torso', 'left_hand', 'right_hand')}
+        node.create_subscription(JointState, '/psm/named', self._on_named, RELIABLE_QOS)
+        node.create_subscription(JointState, '/psm/cues', self._on_cues, RELIABLE_QOS)
+        self.named_arrival: Dict[int, float] = {}
+        self.left_out = False
+        self.t_switch: Optional[float] = None
+        self.latencies: List[float] = []
+        self.named_count = 0
+        self.next_toggle = time.monotonic() + 1.0
+        node.create_timer(1.0 / 30.0, self._publish)
+
+    def _pose(self, pos, quat):
+        """Return a PoseStamped in panda_link0."""
+        m = self.PoseStamped()
+        m.header.stamp = self.node.get_clock().now().to_msg()
+        m.header.frame_id = 'panda_link0'
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in pos)
+        (m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z,
+         m.pose.orientation.w) = (float(v) for v in quat)
+        return m
+
+    def _publish(self) -> None:
+        """Publish the person; toggle the left hand when due."""
+        now = time.monotonic()
+        if now >= self.next_toggle and self.t_switch is None:
+            self.left_out = not self.left_out
+            self.next_toggle = now + self.toggle
+            self.t_switch = -1.0  # set at the publication below
+        q = (0.0, 0.0, 1.0, 0.0)  # yaw = pi: facing the robot
+        fwd = 0.50 if self.left_out else 0.10
+        self.pubs['torso'].publish(self._pose((1.1, 0.0, 0.45), q))
+        self.pubs['right_hand'].publish(self._pose((1.0, -0.2, 0.10), q))
+        msg = self._pose((1.1 - fwd, 0.2, 0.40 if self.left_out else 0.10), q)
+        if self.t_switch == -1.0:
+            self.t_switch = time.monotonic()
+        self.pubs['left_hand'].publish(msg)
+
+    def _on_named(self, msg: JointState) -> None:
+        """Remember the arrival time of each tick's named view."""
+        t = time.monotonic()
+        key = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.named_arrival[key] = t
+        self.named_count += 1
+        if len(self.named_arrival) > 2000:
+            for k in sorted(self.named_arrival)[:1000]:
+                del self.named_arrival[k]
+
+    def _on_cues(self, msg: JointState) -> None:
+        """Detect the first tick whose extension cue shows the toggled hand."""
+        if self.t_switch is None or self.t_switch < 0.0:
+            return
+        ext = msg.position[list(msg.name).index('extension_left')]
+        if (ext > 0.5) != self.left_out:
+            return
+        key = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        arrival = self.named_arrival.get(key)
+        if arrival is not None:
+            self.latencies.append(arrival - self.t_switch)
+        self.t_switch = None
+
+
+def measure(cmd: List[str], name: str, duration: float, toggle: float) -> Dict[str, float]:
+    """Start one node process, drive it for ``duration`` s, return latency and CPU figures."""
+    proc = NodeProcess(cmd, name=name)
+    try:
+        if not proc.wait_for_output('psm_node: ', timeout=30.0):
+            raise RuntimeError(f'{name} did not start:\n{proc.output}')
+        ps = psutil.Process(proc.pid)
+        context = rclpy.Context()
+        rclpy.init(context=context)
+        node = Node('psm_bench_driver', context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        driver = Driver(node, toggle)
+        try:
+            t_end = time.monotonic() + 2.0
+            while time.monotonic() < t_end:  # discovery and warm-up
+                executor.spin_once(timeout_sec=0.01)
+            driver.latencies.clear()
+            driver.named_count = 0
+            ps.cpu_percent(None)
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < duration:
+                executor.spin_once(timeout_sec=0.01)
+            cpu = ps.cpu_percent(None)
+            elapsed = time.monotonic() - t0
+            lat = np.array(driver.latencies) * 1e3
+            rate = driver.named_count / elapsed
+        finally:
+            executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+            rclpy.try_shutdown(context=context)
+    finally:
+        proc.stop()
+    if lat.size == 0:
+        raise RuntimeError(f'{name}: no latency samples')
+    return {'p50_ms': float(np.percentile(lat, 50)), 'p99_ms': float(np.percentile(lat, 99)),
+            'max_ms': float(lat.max()), 'samples': int(lat.size), 'cpu_percent': float(cpu),
+            'output_rate_hz': float(rate)}
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run both measurements and print a markdown table."""
+    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p.add_argument('--duration', type=float, default=20.0, help='streaming window per node (s)')
+    p.add_argument('--rate', type=float, default=250.0, help='node tick rate (Hz)')
+    p.add_argument('--toggle', type=float, default=0.1, help='hand toggle period (s)')
+    p.add_argument('--executor', choices=('events', 'single'), default='events',
+                   help='executor of both nodes (psm_node parameter executor)')
+    p.add_argument('--json', type=pathlib.Path, default=None, help='also write the figures')
+    p.add_argument('--baseline-node', action='store_true', help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.baseline_node:
+        return run_baseline_node(args.rate, args.executor)
+    if 'ROS_DOMAIN_ID' not in os.environ:
+        print('note: ROS_DOMAIN_ID not set, using the default domain', file=sys.stderr)
+    psm_cmd = [sys.executable, '-m', 'handover_node.psm_node', '--ros-args',
+               '-p', f'rate:={args.rate}', '-p', f'executor:={args.executor}']
+    base_cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), '--baseline-node',
+                '--rate', str(args.rate), '--executor', args.executor]
+    res = {'baseline': measure(base_cmd, 'baseline', args.duration, args.toggle),
+           'psm_node': measure(psm_cmd, 'psm_node', args.duration, args.toggle)}
+    period_ms = 1e3 / args.rate
+    target = period_ms + 1.0
+    print(f'\npsm_node benchmark: {args.rate:g} Hz (period {period_ms:.2f} ms), '
+          f'{args.executor} executor, {args.duration:g} s per node, {os.cpu_count()} cores, '
+          f'load average {os.getloadavg()[0]:.2f}\n')
+    print('| node | latency p50 (ms) | p99 (ms) | max (ms) | samples | CPU (% of a core) '
+          '| output rate (Hz) |')
+    print('|---|---|---|---|---|---|---|')
+    for k, r in res.items():
+        print(f"| {k} | {r['p50_ms']:.2f} | {r['p99_ms']:.2f} | {r['max_ms']:.2f} | "
+              f"{r['samples']} | {r['cpu_percent']:.1f} | {r['output_rate_hz']:.1f} |")
+    b, s = res['baseline'], res['psm_node']
+    ratio_cpu = s['cpu_percent'] / b['cpu_percent'] if b['cpu_percent'] > 0 else math.inf
+    print(f"\nratios psm_node / baseline: latency p99 {s['p99_ms'] / b['p99_ms']:.2f}, "
+          f'CPU {ratio_cpu:.2f}')
+    print(f"targets: p99 <= {target:.2f} ms: {'met' if s['p99_ms'] <= target else 'MISSED'}; "
+          f"CPU < 15 %: {'met' if s['cpu_percent'] < 15.0 else 'MISSED'}")
+    if args.json is not None:
+        args.json.write_text(json.dumps({'rate_hz': args.rate, **res}, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
