@@ -314,7 +314,13 @@ def main(args: Optional[list] = None) -> int:
         print(f'psm_node: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
-    if node.executor_kind == 'events':
+    kind = node.executor_kind
+    if kind == 'events' and node.get_parameter('use_sim_time').value:
+        # rclpy 7.1's EventsExecutor never fires timers of a clock driven by /clock
+        node.get_logger().info("use_sim_time: executor 'single' (EventsExecutor timers do not "
+                               'follow /clock)')
+        kind = 'single'
+    if kind == 'events':
         executor = EventsExecutor()
     else:
         executor = SingleThreadedExecutor()
