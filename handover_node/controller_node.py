@@ -25,10 +25,11 @@ from handover_node.kinematics import PandaKinematics
 from handover_node.motion_config import default_config_path, MotionConfig
 from handover_node.motion_library import MotionLibrary
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
+from handover_node.spinning import init_without_signal_handlers, spin_until_signal
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 
@@ -452,21 +453,21 @@ class HandoverControllerNode(Node):
 
 def main(args: Optional[list] = None) -> int:
     """Run the node until SIGINT/SIGTERM; return 1 (with the field on stderr) on bad config."""
-    rclpy.init(args=args)
+    init_without_signal_handlers(args)
     try:
         node = HandoverControllerNode()
     except (ValueError, OSError) as exc:
         print(f'handover_controller: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        spin_until_signal(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:  # noqa: BLE001 - a callback racing the signal handler's shutdown
-        if rclpy.ok():
-            raise
     finally:
+        executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

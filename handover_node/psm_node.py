@@ -21,6 +21,7 @@ from handover_node.mapping import MappingError
 from handover_node.psm_runner import (BEHAVIOURS, ConfigError, HandoverPSM,
                                       default_handover_file, load_handover_config)
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
+from handover_node.spinning import init_without_signal_handlers, spin_until_signal
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -307,7 +308,7 @@ class PSMNode(Node):
 
 def main(args: Optional[list] = None) -> int:
     """Run the node until SIGINT/SIGTERM; return 1 (with the field on stderr) on bad config."""
-    rclpy.init(args=args)
+    init_without_signal_handlers(args)
     try:
         node = PSMNode()
     except (ConfigError, ValueError) as exc:
@@ -326,8 +327,7 @@ def main(args: Optional[list] = None) -> int:
         executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        while rclpy.ok():  # EventsExecutor.spin() blocks signals here: spin in short slices
-            executor.spin_once(timeout_sec=0.1)
+        spin_until_signal(executor)  # short slices: EventsExecutor.spin() blocks signals
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

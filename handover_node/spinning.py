@@ -1,0 +1,40 @@
+"""Spin a node until SIGINT/SIGTERM without letting the signal tear the context down mid-callback.
+
+rclpy's default signal handler shuts the context down from inside the signal, which can land in
+the middle of `take_message`; the executor then raises a RuntimeError ("Unable to convert call
+argument") instead of a clean KeyboardInterrupt, and the node exits with an error although it was
+asked to stop. Here the signal only sets a flag; the loop finishes the current callback, then the
+caller destroys the node and shuts down.
+"""
+
+from __future__ import annotations
+
+import signal
+from typing import Optional, Sequence
+
+import rclpy
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ['init_without_signal_handlers', 'spin_until_signal']
+
+
+def init_without_signal_handlers(args: Optional[Sequence[str]] = None) -> None:
+    """Initialise rclpy with its signal handlers off (use with :func:`spin_until_signal`)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
+def spin_until_signal(executor, period: float = 0.1) -> int:
+    """Spin `executor` in slices of `period` s until SIGINT or SIGTERM; return the signal."""
+    received: list = []
+
+    def on_signal(signum, _frame) -> None:
+        received.append(signum)
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while not received and rclpy.ok():
+            executor.spin_once(timeout_sec=period)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return received[0] if received else 0
