@@ -45,6 +45,7 @@ motion:
     min_std: 0.01        # rad, floor added to every component's std
     goal_std: 0.05       # rad, std of the static state goals
     exponent: 2.0        # regularised: precision λ^p Σ⁻¹ (see docs/motion.md for the choice)
+    min_weight: 1.0e-4   # components below this share of ΣΛ are not evaluated (pull < 1e-6 rad)
   hand:
     tcp_offset: 0.05     # m above the hand
     min_move: 0.005      # m, re-IK only when the hand moved more than this

@@ -4,7 +4,7 @@ sim_bridge:
     # Physics steps per sim second (read only).
     physics_rate: 1000
     # Loop ticks per sim second: /clock is published every tick; physics_rate must be a multiple.
-    control_rate: 500
+    control_rate: 250
     # /joint_states and /object/pose rates (rounded to whole control periods).
     joint_state_rate: 250.0
     object_pose_rate: 50.0

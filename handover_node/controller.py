@@ -240,9 +240,14 @@ class HandoverController:
         else:
             self._update_hands()
         names, weights, means, covs, vels, grips = [], [], [], [], [], []
+        # Components below min_weight of the total are left out: with the λ^p-regularised
+        # mixer their pull is below ~(min_weight)^p times the variance ratio (< 1e-6 rad at
+        # 1e-4), far under what the limit filter passes in a tick, and skipping them saves
+        # most of the ProMP evaluations of a tick.
+        floor = self.config.mixer.min_weight * float(np.sum(lam))
         for i, s in enumerate(self.states):
             w = lam[i, i]
-            if w > 0:
+            if w > floor and w > 0:
                 names.append(s)
                 weights.append(w)
                 means.append(self._goals[s])
@@ -251,7 +256,7 @@ class HandoverController:
                 grips.append(self.config.states[s].gripper)
         for name, j, i in self._edges:
             w = lam[j, i]
-            if w > 0:
+            if w > floor and w > 0:
                 z = min(max(phi[j, i], 0.0), 1.0)
                 zdot = 0.0 if dphi is None else dphi[j, i]
                 mu, cov, vel = self._prims[name].evaluate(z, zdot)

@@ -58,13 +58,17 @@ class ControllerNodeConfig:
     psm_timeout: float = 0.1
     joint_state_timeout: float = 0.1
     hand_timeout: float = 0.5
-    use_named_velocity: bool = True
+    use_named_velocity: bool = False
+    tcp_pose_rate: float = 50.0
     diagnostics_period: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate rates, timeouts and names (errors name the parameter)."""
         if not (math.isfinite(self.rate) and 1.0 <= self.rate <= 2000.0):
             raise ValueError(f'parameter rate: expected 1..2000 Hz, got {self.rate!r}')
+        if not (math.isfinite(self.tcp_pose_rate) and 0.0 < self.tcp_pose_rate <= self.rate):
+            raise ValueError(f'parameter tcp_pose_rate: expected 0 < Hz <= rate ({self.rate}), '
+                             f'got {self.tcp_pose_rate!r}')
         for name in _TIMEOUTS + ('diagnostics_period',):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
@@ -153,7 +157,11 @@ class HandoverControllerNode(Node):
             'frame_id': self._declare('frame_id', d.frame_id, 'Robot base frame', ro),
             'use_named_velocity': self._declare(
                 'use_named_velocity', d.use_named_velocity,
-                'Use the /psm/named velocities as phase velocities dPhi/dt', ro),
+                'dPhi/dt from the velocities of /psm/named (true) or by differencing '
+                'successive /psm/phases (false: one 250 Hz subscription less)', ro),
+            'tcp_pose_rate': self._declare('tcp_pose_rate', d.tcp_pose_rate,
+                                           '/robot/tcp_pose rate (Hz, at most rate)', ro,
+                                           _frange(1.0, 2000.0)),
             'diagnostics_period': self._declare('diagnostics_period', d.diagnostics_period,
                                                 '/diagnostics period (s, wall time)', ro,
                                                 _frange(0.05, 60.0)),
@@ -193,6 +201,7 @@ class HandoverControllerNode(Node):
         self.core_cpu_times = TickTimes()
         self.tick_times = TickTimes()
         self.period = 1.0 / self.cfg.rate
+        self._tcp_every = max(1, int(round(self.cfg.rate / self.cfg.tcp_pose_rate)))
 
         self._msg_arm = cc.make_command_msg(7, 'joints')
         self._msg_grip = cc.make_command_msg(1, 'fingers')
@@ -210,7 +219,8 @@ class HandoverControllerNode(Node):
                 lambda m: self._on_matrix('activations', m), RELIABLE_QOS),
             sub(Float64MultiArray, '/psm/phases', lambda m: self._on_matrix('phases', m),
                 RELIABLE_QOS),
-            sub(JointState, '/psm/named', self._on_named, RELIABLE_QOS),
+            *([sub(JointState, '/psm/named', self._on_named, RELIABLE_QOS)]
+              if self.cfg.use_named_velocity else []),
             sub(JointState, '/joint_states', self._on_joint_state, RELIABLE_QOS),
             sub(PoseStamped, '/human/left_hand', lambda m: self._on_hand('left', m),
                 SENSOR_QOS),
@@ -300,11 +310,23 @@ class HandoverControllerNode(Node):
         except cc.InputRejected as exc:
             self._reject(which, exc)
             return
+        now = self._now()
         if which == 'activations':
             self._lam = m
         else:
+            if not self.cfg.use_named_velocity:
+                self._difference_phases(m, now)
             self._phi = m
-        self._arrival[which] = self._now()
+        self._arrival[which] = now
+
+    def _difference_phases(self, phi: np.ndarray, now: float) -> None:
+        """Estimate dΦ/dt from the previous Φ message (sim time steps are exact)."""
+        prev, t_prev = self._phi, self._arrival['phases']
+        if prev is not None and prev.shape == phi.shape and 0.0 < now - t_prev <= 0.1:
+            self._dphi = (phi - prev) / (now - t_prev)
+            self._arrival['named'] = now
+        elif prev is None or now - t_prev > 0.1:
+            self._dphi = None
 
     def _on_named(self, msg: JointState) -> None:
         """Take dΦ/dt from the velocities of /psm/named."""
@@ -365,8 +387,9 @@ class HandoverControllerNode(Node):
             return
         stamp = self.get_clock().now()
         now = stamp.nanoseconds * 1e-9
-        pos, rot = self._fk.fk(self._q)
-        self.pub_tcp.publish(cc.set_tcp_pose(self._msg_tcp, stamp.to_msg(), pos, rot))
+        if self.ticks % self._tcp_every == 0:
+            pos, rot = self._fk.fk(self._q)
+            self.pub_tcp.publish(cc.set_tcp_pose(self._msg_tcp, stamp.to_msg(), pos, rot))
         core = self.core
         if core is None:
             self.hold_reason = 'waiting for /psm/graph'

@@ -144,12 +144,13 @@ class ProMPConfig:
 
 @dataclasses.dataclass(frozen=True)
 class MixerConfig:
-    """Mixer: method, covariance floor and state-goal spread."""
+    """Mixer: method, covariance floor, state-goal spread, smallest mixed weight."""
 
     method: str = 'regularised'
     min_std: float = 0.01
     goal_std: float = 0.05
     exponent: float = 2.0
+    min_weight: float = 1e-4
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -159,6 +160,8 @@ class MixerConfig:
         _positive('mixer.min_std', self.min_std)
         _positive('mixer.goal_std', self.goal_std)
         _positive('mixer.exponent', self.exponent)
+        if not (0.0 <= self.min_weight < 0.1):
+            raise ValueError(f'mixer.min_weight must be in [0, 0.1), got {self.min_weight!r}')
 
 
 @dataclasses.dataclass(frozen=True)

@@ -175,3 +175,40 @@ def test_hold_and_invalid_input(config, library):
     assert np.max(np.abs(out.dq_cmd)) < 1e-9 and np.max(np.abs(out.ddq_cmd)) < 1e-9
     out = c.tick(np.zeros((5, 5)), np.zeros((5, 5)))  # no activation at all: hold
     assert out.held and c.rejected == 2
+
+
+def test_min_weight_skip_changes_commands_negligibly():
+    """Leaving out components under mixer.min_weight moves the command by far under 1e-5 rad.
+
+    Fed with the real PSM's Λ/Φ of a hand switch, a controller that mixes every component and one
+    that skips those below 1e-4 of ΣΛ command the same joints to within 1e-5 rad.
+    """
+    import dataclasses
+
+    from handover_node.psm_runner import HandoverPSM, default_handover_file, load_handover_config
+    from sim_bridge.human import load_scenario, person_poses
+
+    from conftest import REPO
+    scenario = load_scenario(REPO / 'config' / 'scenarios' / 'switch_left_to_right.yaml')
+    runner = HandoverPSM(load_handover_config(default_handover_file()))
+    cfg = MotionConfig.from_yaml()
+    lib = MotionLibrary.learn(cfg)
+    every = dataclasses.replace(cfg, mixer=dataclasses.replace(cfg.mixer, min_weight=0.0))
+    ctl_all = HandoverController(every, runner.states, runner.transitions, library=lib)
+    ctl_skip = HandoverController(cfg, runner.states, runner.transitions, library=lib)
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    ctl_all.reset(q0)
+    ctl_skip.reset(q0)
+    worst = 0.0
+    for k in range(int(12.0 / 0.004)):
+        t = k * 0.004
+        torso, quat, left, right = person_poses(scenario, t)
+        for which, pos in (('torso', torso), ('left_hand', left), ('right_hand', right)):
+            runner.update_pose(which, pos, quat, t, 'panda_link0')
+        ctl_all.set_hand_positions(left, right)
+        ctl_skip.set_hand_positions(left, right)
+        out = runner.tick(t, 0.004)
+        a = ctl_all.tick(out.activations, out.phases, out.phase_velocities)
+        b = ctl_skip.tick(out.activations, out.phases, out.phase_velocities)
+        worst = max(worst, float(np.max(np.abs(a.q_cmd - b.q_cmd))))
+    assert worst < 1e-5, worst
