@@ -20,6 +20,7 @@ from psm_tools.analysis import RunLog  # noqa: E402
 
 __all__ = ['plot_activations_phases', 'plot_joints', 'plot_comparison']
 
+_LEGEND = dict(loc='upper left', bbox_to_anchor=(1.005, 1.0), fontsize=7, borderaxespad=0.0)
 _EVENT_STYLE = {'grasped': ('tab:gray', 'grasped'), 'dropped': ('tab:red', 'dropped'),
                 'handed_over:left': ('tab:green', 'handed over (left)'),
                 'handed_over:right': ('tab:green', 'handed over (right)')}
@@ -45,7 +46,7 @@ def plot_activations_phases(log: RunLog, path: str | pathlib.Path, title: str = 
     the seed's figure): elsewhere a phase is not meaningful.
     """
     rows = 4 if cues is not None and len(cue_names) else 3
-    fig, axes = plt.subplots(rows, 1, figsize=(11, 2.3 * rows + 0.6), sharex=True)
+    fig, axes = plt.subplots(rows, 1, figsize=(13, 2.3 * rows + 0.6), sharex=True)
     axes = list(axes)
     if rows == 4:
         ax = axes.pop(0)
@@ -55,20 +56,21 @@ def plot_activations_phases(log: RunLog, path: str | pathlib.Path, title: str = 
             ax.plot(log.t, cues[:, i], lw=1.2, label=name)
         ax.set_ylabel('cue')
         ax.set_ylim(-0.05, 1.1)
-        ax.legend(loc='upper left', fontsize=7, ncol=5)
+        ax.legend(**_LEGEND)
         _mark_events(ax, log, label=True)
     ax_s, ax_t, ax_p = axes
     for i, name in enumerate(log.state_names):
         ax_s.plot(log.t, log.state_act[:, i], lw=1.4, label=name)
     ax_s.set_ylabel('Λ state')
-    ax_s.legend(loc='upper left', fontsize=7, ncol=5)
+    ax_s.legend(**_LEGEND)
     for i, name in enumerate(log.edge_names):
         line, = ax_t.plot(log.t, log.edge_act[:, i], lw=1.4, label=name)
         phase = np.where(log.edge_act[:, i] > min_activation, log.edge_phase[:, i], np.nan)
         ax_p.plot(log.t, phase, lw=1.4, color=line.get_color(), label=name)
     ax_t.set_ylabel('Λ transition')
-    ax_t.legend(loc='upper left', fontsize=7, ncol=4)
+    ax_t.legend(**_LEGEND)
     ax_p.set_ylabel('Φ transition')
+    ax_p.legend(**_LEGEND)
     ax_p.set_xlabel('simulated time (s)')
     for ax in (ax_s, ax_t, ax_p):
         ax.set_ylim(-0.05, 1.1)
@@ -162,7 +164,7 @@ def plot_comparison(logs: dict, path: str | pathlib.Path, title: str = '') -> pa
                 ax.plot(log.t, log.edge_act[:, i], lw=1.3, label=name)
         ax.set_ylabel(f'Λ ({label})')
         ax.set_ylim(-0.05, 1.1)
-        ax.legend(fontsize=7, loc='upper left', ncol=4)
+        ax.legend(**_LEGEND)
         ax.grid(alpha=0.3)
         _mark_events(ax, log)
     fig.suptitle(title or 'Same scenario, both behaviours')
