@@ -176,7 +176,11 @@ class HandoverController:
             if self._time - hand.last_time < hc.min_interval:
                 continue
             target = hand.position + np.array([0.0, 0.0, hc.tcp_offset])
-            seed = hand.q if hand.solved_at is not None else hand.default_q
+            # Continue an unsettled solve from where it stopped; otherwise seed from the default
+            # offer pose: chaining seeds through far (unreachable) hand positions drifted into
+            # another IK branch, a joint-space detour of ~1 rad through the reach.
+            continuing = hand.solved_at is not None and not hand.settled
+            seed = hand.q if continuing else hand.default_q
             # a bounded number of iterations per tick: an unsettled solve continues next time
             res = self.kin.solve(target, DOWN, q_seed=seed, max_iter=30)
             hand.solved_at, hand.last_time = hand.position.copy(), self._time

@@ -42,6 +42,7 @@ class LockstepResult:
     cue_names: list
     cues: np.ndarray
     gripper: np.ndarray
+    q_meas: np.ndarray
     final_holder: str
     wall_time_s: float
     dt: float
@@ -103,8 +104,8 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     next_perception = 0.0
     last_seen = -math.inf
     n_ticks = int(round(scenario.duration / dt))
-    rec = {k: [] for k in ('t', 'q', 'ee', 'left', 'right', 'eact', 'ephase', 'sact', 'cues',
-                           'grip', 'intent')}
+    rec = {k: [] for k in ('t', 'q', 'qm', 'ee', 'left', 'right', 'eact', 'ephase', 'sact',
+                           'cues', 'grip', 'intent')}
     events = []
     next_report = 1.0
     for _ in range(n_ticks):
@@ -134,6 +135,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         events.extend(sim.pop_events())
         rec['t'].append(t)
         rec['q'].append(cmd.q_cmd)
+        rec['qm'].append(q_meas)
         rec['ee'].append(tcp)
         rec['left'].append(left)
         rec['right'].append(right)
@@ -161,4 +163,4 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
                    expected_outcome=scenario.outcome)
     from handover_node.cues import CUE_NAMES
     return LockstepResult(scenario.name, behaviour, log, metrics, list(CUE_NAMES), arr['cues'],
-                          arr['grip'], holder, time.perf_counter() - wall0, dt)
+                          arr['grip'], arr['qm'], holder, time.perf_counter() - wall0, dt)
