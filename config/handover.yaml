@@ -17,7 +17,7 @@ graph:
 # phase_state_machine.PSMParams keyword arguments. alpha ~ 4/s: a transition takes ~1.2 s.
 psm:
   alpha: 4.0
-  filter_time_constant: 0.1
+  filter_time_constant: 0.05
   dt: 0.002
 
 # Speed exponents A (phase_state_machine set_speed), 'from->to' or state name -> exponent.
@@ -36,10 +36,10 @@ mapping:
     b_release: 0.3      # hand at the TCP while offering: release and retract
     b_abort: 0.2        # not ready after a completed reach: back to holding
     b_switch: 0.2       # the other hand out after a completed reach: back to holding
-    g_abort: -2.0       # not ready: reverse and balance (abort, keep the object)
+    g_abort: -4.0       # not ready: reverse and balance (abort, keep the object)
     g_hesitant: 0.0     # ready, no hand out: halts, creeps on the bias (invites the person)
     g_decisive: 6.5     # this hand out, the other not
-    g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
+    g_wrong: -2.0       # the other hand out, this not: reverse a wrong-side start
     g_both: 8.0         # both hands out: choose swiftly
   bias:
     home->at_object: b_start

@@ -166,10 +166,13 @@ def _velocity(t: np.ndarray, x: np.ndarray, smooth: float = 0.1) -> np.ndarray:
 def _direction(log: RunLog, i: int, change: CueChange) -> np.ndarray:
     """Return the unit direction the robot should move in after `change`, from tick `i`."""
     if change.kind == 'away':
-        d = -np.array([1.0, 0.0, 0.0])  # back towards the robot base, away from the person
-    else:
-        d = log.hands[change.kind][i] - log.ee[i]
-        d[2] = 0.0
+        return -np.array([1.0, 0.0, 0.0])  # back towards the robot base, away from the person
+    d = log.hands[change.kind][i] - log.ee[i]
+    if abs(d[1]) > 0.02:
+        # sideways towards that hand: what tells the hands apart (moving forward towards the
+        # person also approaches the other hand, and must not count as turning towards it)
+        return np.array([0.0, float(np.sign(d[1])), 0.0])
+    d[2] = 0.0
     norm = np.linalg.norm(d)
     return d / norm if norm > 1e-9 else np.zeros(3)
 
@@ -178,8 +181,8 @@ def reaction_latency(log: RunLog, change: CueChange, horizon: float = 5.0,
                      speed: float = REACTION_SPEED) -> Optional[float]:
     """Return the time from `change` until the end effector moves the newly indicated way.
 
-    For a hand, "that way" is horizontally towards that hand; for 'away' it is back, away from
-    the person. The end effector counts as moving that way once its velocity along the direction
+    For a hand, "that way" is sideways towards that hand (horizontally towards it when the end
+    effector is already within 2 cm of its side); for 'away' it is back, away from the person. The end effector counts as moving that way once its velocity along the direction
     exceeds `speed` (m/s). Returns None when it does not happen within `horizon` seconds.
     """
     v = _velocity(log.t, log.ee)

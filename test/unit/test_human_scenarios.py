@@ -118,7 +118,9 @@ def test_suite_is_complete_and_valid():
         assert s.name == name
         assert s.outcome == expected, name
         assert 20.0 <= s.duration <= 35.0, name
-        assert 1.0 <= s.start.x <= 1.2 and s.start.yaw == pytest.approx(math.pi, abs=1e-4)
+        # walk_away_after_reach stands out of the robot's reach on purpose (no contact)
+        far = 1.6 if s.name == 'walk_away_after_reach' else 1.2
+        assert 1.0 <= s.start.x <= far and s.start.yaw == pytest.approx(math.pi, abs=1e-4)
         # no hand out while the robot picks the object up (first ~6 s)
         for t in (0.0, 3.0, 6.0):
             st = person_state(s, t)
@@ -138,14 +140,16 @@ def test_suite_semantics():
     (a, b), = s['dropout'].perception.dropouts
     assert person_state(s['dropout'], a).right == 1.0 and b - a >= 0.5
     sw = s['switch_left_to_right']
-    assert any(person_state(sw, t).left == 1.0 for t in range(30))
-    assert person_state(sw, 29.0).left == 0.0
+    assert any(person_state(sw, t / 10).left == 1.0 for t in range(300))
+    assert person_state(sw, sw.duration).left == 0.0
+    assert person_state(sw, sw.duration).right == 1.0
     ta = s['turn_away']
-    yaws = [person_state(ta, t).yaw for t in range(34)]
+    yaws = [person_state(ta, t / 10).yaw for t in range(int(10 * ta.duration))]
     assert min(yaws) == pytest.approx(0.0) and yaws[-1] == pytest.approx(math.pi, abs=1e-4)
     wa = s['walk_away_after_reach']
-    assert any(person_state(wa, t).left == 1.0 for t in range(26))
-    assert person_state(wa, 25.0).x > 2.0 and person_state(wa, 25.0).left == 0.0
+    assert any(person_state(wa, t / 10).left == 1.0 for t in range(int(10 * wa.duration)))
+    end = wa.duration
+    assert person_state(wa, end).x > 2.0 and person_state(wa, end).left == 0.0
     ys = [person_state(s['moving_hand'], t / 10).y for t in range(280)]
     assert max(ys) - min(ys) >= 0.1
     both = s['both_hands']
