@@ -12,7 +12,6 @@ NaN, and the recorded bag is complete and readable.
 from __future__ import annotations
 
 import math
-import pathlib
 
 import numpy as np
 import pytest
