@@ -39,7 +39,7 @@ mapping:
     g_abort: -4.0       # not ready: reverse and balance (abort, keep the object)
     g_hesitant: 0.0     # ready, no hand out: halts, creeps on the bias (invites the person)
     g_decisive: 6.5     # this hand out, the other not
-    g_wrong: -2.0       # the other hand out, this not: reverse a wrong-side start
+    g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
     g_both: 8.0         # both hands out: choose swiftly
   bias:
     home->at_object: b_start

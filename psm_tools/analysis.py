@@ -61,6 +61,7 @@ class RunLog:
         Simulator events (time, name), e.g. (12.3, 'handed_over:left').
     cue_changes : list of CueChange
         What the person indicated, and when.
+
     """
 
     t: np.ndarray
@@ -182,8 +183,9 @@ def reaction_latency(log: RunLog, change: CueChange, horizon: float = 5.0,
     """Return the time from `change` until the end effector moves the newly indicated way.
 
     For a hand, "that way" is sideways towards that hand (horizontally towards it when the end
-    effector is already within 2 cm of its side); for 'away' it is back, away from the person. The end effector counts as moving that way once its velocity along the direction
-    exceeds `speed` (m/s). Returns None when it does not happen within `horizon` seconds.
+    effector is already within 2 cm of its side); for 'away' it is back, away from the person.
+    The end effector counts as moving that way once its velocity along the direction exceeds
+    `speed` (m/s). Returns None when it does not happen within `horizon` seconds.
     """
     v = _velocity(log.t, log.ee)
     start = int(np.searchsorted(log.t, change.t))
@@ -223,6 +225,7 @@ def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: n
     Parameters
     ----------
     times : ndarray, shape (T,)
+        Sample times (s).
     left, right : ndarray, shape (T,)
         Hand extension in [0, 1].
     ready : ndarray, shape (T,)
@@ -235,6 +238,7 @@ def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: n
     list of CueChange
         A 'left'/'right' change when that hand becomes the only (or newly) offered one while the
         person is ready; an 'away' change when readiness drops below `on` while a hand was out.
+
     """
     changes = []
     prev = (False, False, False)

@@ -67,6 +67,7 @@ def load_run(bag_dir: str | pathlib.Path, arm_topic: str = ARM_TOPIC) -> BagRun:
     ------
     ValueError
         If the bag holds no arm commands or no `/psm/named` messages.
+
     """
     msgs = read_messages(bag_dir)
     topics: dict = {}

@@ -93,6 +93,9 @@ class Bringup:
         Record every topic into `<run_dir>/bag`.
     echo : bool
         Print the nodes' output as it comes.
+    env : dict, optional
+        Extra environment variables of the processes.
+
     """
 
     def __init__(self, run_dir: str | pathlib.Path, scenario: str, behaviour: str = 'psm',

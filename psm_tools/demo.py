@@ -79,7 +79,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--scenario', default='switch_left_to_right',
                         help='scenario file or name in config/scenarios')
     parser.add_argument('--behaviour', choices=('psm', 'fsm'), default='psm')
-    parser.add_argument('--rtf', type=float, default=1.0, help='real-time factor of the sim')
+    parser.add_argument('--rtf', type=float, default=0.5,
+                        help='real-time factor of the sim (0.5: the nodes need ~2 cores at 1.0)')
     parser.add_argument('--out', default='runs', help='parent folder of the run folder')
     parser.add_argument('--no-video', action='store_true', help='skip rendering the video')
     parser.add_argument('--echo', action='store_true', help="print the nodes' output")

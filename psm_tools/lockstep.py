@@ -49,7 +49,7 @@ class LockstepResult:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
+        """Return simulated seconds per wall-clock second."""
         return float(self.log.t[-1] / self.wall_time_s) if self.wall_time_s > 0 else math.inf
 
 
@@ -77,6 +77,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     Parameters
     ----------
     scenario : Scenario
+        The person's timeline.
     behaviour : str
         'psm' (phase-state machine) or 'fsm' (the discrete hybrid-automaton baseline).
     handover_file : str, optional
@@ -87,6 +88,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         A hand not perceived for this long (s) is dropped as a target (default offer pose).
     progress : callable(t, duration), optional
         Called about once per simulated second.
+
     """
     wall0 = time.perf_counter()
     runner = HandoverPSM(load_handover_config(handover_file or default_handover_file()),

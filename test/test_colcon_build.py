@@ -1,4 +1,4 @@
-"""`colcon build` installs the package the way `ros2 run` and `get_package_share_directory` expect."""
+"""`colcon build` installs the package where `ros2 run` and the ament index look for it."""
 
 import os
 import pathlib
