@@ -25,11 +25,11 @@ from handover_node.kinematics import PandaKinematics
 from handover_node.motion_config import default_config_path, MotionConfig
 from handover_node.motion_library import MotionLibrary
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
-from handover_node.spinning import init_without_signal_handlers, spin_until_signal
+from handover_node.spinning import init_without_signal_handlers, run_node
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 
@@ -484,16 +484,7 @@ def main(args: Optional[list] = None) -> int:
         rclpy.try_shutdown()
         return 1
     executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        spin_until_signal(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(node, executor)
 
 
 if __name__ == '__main__':

@@ -21,11 +21,11 @@ from handover_node.mapping import MappingError
 from handover_node.psm_runner import (BEHAVIOURS, ConfigError, HandoverPSM,
                                       default_handover_file, load_handover_config)
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
-from handover_node.spinning import init_without_signal_handlers, spin_until_signal
+from handover_node.spinning import init_without_signal_handlers, run_node
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
@@ -325,16 +325,7 @@ def main(args: Optional[list] = None) -> int:
         executor = EventsExecutor()
     else:
         executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        spin_until_signal(executor)  # short slices: EventsExecutor.spin() blocks signals
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(node, executor)
 
 
 if __name__ == '__main__':

@@ -13,9 +13,10 @@ import signal
 from typing import Optional, Sequence
 
 import rclpy
+from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['init_without_signal_handlers', 'spin_until_signal']
+__all__ = ['init_without_signal_handlers', 'spin_until_signal', 'run_node']
 
 
 def init_without_signal_handlers(args: Optional[Sequence[str]] = None) -> None:
@@ -38,3 +39,17 @@ def spin_until_signal(executor, period: float = 0.1) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
     return received[0] if received else 0
+
+
+def run_node(node, executor) -> int:
+    """Spin `node` on `executor` until a signal, then shut everything down; return 0."""
+    executor.add_node(node)
+    try:
+        spin_until_signal(executor)  # short slices: EventsExecutor.spin() blocks signals
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

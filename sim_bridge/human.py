@@ -22,6 +22,8 @@ from typing import Any, Mapping, Optional, Sequence
 import numpy as np
 import yaml
 
+from sim_bridge.conversions import yaw_to_quat_xyzw  # noqa: F401 - part of this API
+
 __all__ = [
     'OUTCOMES', 'PersonStart', 'Keyframe', 'Perception', 'Scenario', 'PersonState',
     'load_scenario', 'scenario_from_dict', 'person_state', 'person_poses', 'hand_position',
@@ -356,12 +358,6 @@ def person_state(scenario: Scenario, t: float) -> PersonState:
     values = scenario._values
     row = [float(np.interp(t, times, values[:, k])) for k in range(values.shape[1])]
     return PersonState(*row)
-
-
-def yaw_to_quat_xyzw(yaw: float) -> np.ndarray:
-    """Return the quaternion (x, y, z, w) of a rotation by yaw (rad) about +z."""
-    half = 0.5 * yaw
-    return np.array([0.0, 0.0, math.sin(half), math.cos(half)])
 
 
 def hand_position(x: float, y: float, yaw: float, extension: float, side: str) -> np.ndarray:
