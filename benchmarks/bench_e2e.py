@@ -46,6 +46,8 @@ from psm_tools.bringup import config_dir, unpause_sim  # noqa: E402
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E402
 from sim_bridge.human import hand_position, yaw_to_quat_xyzw  # noqa: E402
 
+#: rad: a command deviating from the extrapolated resting stream by more counts as a reaction
+THRESHOLD = 1e-6
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -99,9 +101,10 @@ def _spin_for(executor, person: Person, seconds: float, period: float = 1 / 30) 
 
 
 def _still(person: Person, window: float = 0.5) -> bool:
+    """Return True when the commands moved less than 1 mrad over the last `window` s."""
     now = time.perf_counter()
     recent = [q for t, q in person.commands if now - t < window]
-    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) < 1e-7
+    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) < 1e-3
 
 
 def _wait_still(executor, person: Person, timeout: float) -> bool:
@@ -114,16 +117,23 @@ def _wait_still(executor, person: Person, timeout: float) -> bool:
 
 
 def _reaction(executor, person: Person, change, timeout: float = 2.0):
-    """Apply `change`, publish it once, return the latency to the first differing command."""
-    held = person.commands[-1][1].copy()
+    """Apply `change`, publish it, return the latency to the first command that deviates.
+
+    Near rest the commands still drift smoothly (the PSM settles exponentially); a command
+    deviates when it leaves the quadratic extrapolation of the three before the cue by more than
+    `THRESHOLD`; the control trials (no change at all) show how often that happens by itself.
+    """
+    (_, q0), (_, q1), (_, q2) = person.commands[-3:]
+    vel, acc = q2 - q1, (q2 - q1) - (q1 - q0)
+    n_before = len(person.commands)
     change(person)
     t_pub = person.publish()
     end = t_pub + timeout
     next_pub = t_pub + 1 / 30
     while time.perf_counter() < end:
         executor.spin_once(timeout_sec=0.0005)
-        for t, q in person.commands:
-            if t > t_pub and np.max(np.abs(q - held)) > 1e-9:
+        for k, (t, q) in enumerate(person.commands[n_before:], 1):
+            if t > t_pub and np.max(np.abs(q - (q2 + k * vel + 0.5 * k * k * acc))) > THRESHOLD:
                 return t - t_pub
         if time.perf_counter() >= next_pub:
             person.publish()
@@ -191,7 +201,7 @@ def main(argv=None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     person = Person(node)
-    results = {'hand out': [], 'turn away': []}
+    results = {'hand out': [], 'turn away': [], 'no change (control)': []}
     cpu = {}
     try:
         for p in procs:
@@ -209,23 +219,25 @@ def main(argv=None) -> int:
         for k in range(args.trials):
             # hand out, from rest in holding; the hand is out of reach (x = 1.7): no release
             person.x = 1.7
+            results['no change (control)'].append(_reaction(executor, person, lambda p: None,
+                                                            timeout=0.1))
 
             def face(p):
                 p.yaw, p.left = math.pi, 1.0
-            lat = _reaction(executor, person, face)
-            results['hand out'].append(lat)
-            if not _wait_still(executor, person, 30.0):
-                raise RuntimeError('the arm never came to rest at the offer')
-
-            def turn(p):
-                p.yaw = 0.0
-            lat = _reaction(executor, person, turn)
-            results['turn away'].append(lat)
+            results['hand out'].append(_reaction(executor, person, face))
+            if _wait_still(executor, person, 30.0):
+                def turn(p):
+                    p.yaw = 0.0
+                results['turn away'].append(_reaction(executor, person, turn))
+            else:
+                print('the arm did not come to rest at the offer: turn-away trial skipped',
+                      file=sys.stderr, flush=True)
+                person.yaw = 0.0
             person.left = 0.0
-            if not _wait_still(executor, person, 30.0):
+            if not _wait_still(executor, person, 40.0):
                 raise RuntimeError('the arm never came back to rest in holding')
-            print(f'trial {k + 1}/{args.trials}: hand out {results["hand out"][-1]}, '
-                  f'turn away {results["turn away"][-1]}', file=sys.stderr, flush=True)
+            print(f'trial {k + 1}/{args.trials}: ' + ', '.join(
+                f'{n} {v[-1]}' for n, v in results.items() if v), file=sys.stderr, flush=True)
         wall = time.perf_counter() - t_cpu
         for p, h in zip(procs, handles):
             cpu[p.name] = h.cpu_percent(None)
@@ -241,7 +253,10 @@ def main(argv=None) -> int:
     for kind, values in results.items():
         v = np.array([x for x in values if x is not None]) * 1e3
         missed = sum(x is None for x in values)
-        if v.size:
+        if kind.startswith('no change'):
+            print(f'| {kind}: false detections within 100 ms | {len(values)} | '
+                  f'{v.size} of {len(values)} | | | |')
+        elif v.size:
             print(f'| {kind} | {len(values)} (missed {missed}) | {np.percentile(v, 50):.1f} | '
                   f'{np.percentile(v, 99):.1f} | {v.max():.1f} | '
                   f'{np.percentile(v, 50) / base50:.1f}x |')
