@@ -47,7 +47,7 @@ from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E4
 from sim_bridge.human import hand_position, yaw_to_quat_xyzw  # noqa: E402
 
 #: rad: a command deviating from the extrapolated resting stream by more counts as a reaction
-THRESHOLD = 1e-6
+THRESHOLD = 1e-4
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
