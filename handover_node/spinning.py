@@ -9,14 +9,15 @@ caller destroys the node and shuts down.
 
 from __future__ import annotations
 
+import contextlib
 import signal
-from typing import Optional, Sequence
+from typing import Callable, Iterator, Optional, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['init_without_signal_handlers', 'spin_until_signal', 'run_node']
+__all__ = ['init_without_signal_handlers', 'spin_until_signal', 'stop_on_signal', 'run_node']
 
 
 def init_without_signal_handlers(args: Optional[Sequence[str]] = None) -> None:
@@ -24,8 +25,9 @@ def init_without_signal_handlers(args: Optional[Sequence[str]] = None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
 
 
-def spin_until_signal(executor, period: float = 0.1) -> int:
-    """Spin `executor` in slices of `period` s until SIGINT or SIGTERM; return the signal."""
+@contextlib.contextmanager
+def stop_on_signal() -> Iterator[Callable[[], bool]]:
+    """Within the block, SIGINT/SIGTERM only set a flag; yield a function that reads it."""
     received: list = []
 
     def on_signal(signum, _frame) -> None:
@@ -33,12 +35,17 @@ def spin_until_signal(executor, period: float = 0.1) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        while not received and rclpy.ok():
-            executor.spin_once(timeout_sec=period)
+        yield lambda: bool(received)
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-    return received[0] if received else 0
+
+
+def spin_until_signal(executor, period: float = 0.1) -> None:
+    """Spin `executor` in slices of `period` s until SIGINT or SIGTERM (or rclpy shutdown)."""
+    with stop_on_signal() as stopped:
+        while not stopped() and rclpy.ok():
+            executor.spin_once(timeout_sec=period)
 
 
 def run_node(node, executor) -> int:

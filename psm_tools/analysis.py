@@ -236,21 +236,23 @@ def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: n
     Returns
     -------
     list of CueChange
-        A 'left'/'right' change when that hand becomes the only (or newly) offered one while the
-        person is ready; an 'away' change when readiness drops below `on` while a hand was out.
+        A 'left'/'right' change when that hand becomes the only one out (while the person is
+        ready) and was not the one indicated before (both hands out changes nothing); an 'away'
+        change when readiness drops below `on` while a hand was indicated.
 
     """
     changes = []
-    prev = (False, False, False)
+    indicated = None  # the hand the person offers: 'left', 'right' or None
     for t, el, er, r in zip(times, left, right, ready):
-        state = (el > on, er > on, r > on)
-        if state[2] and state[0] and not (prev[0] and prev[2]) and not state[1]:
-            changes.append(CueChange(float(t), 'left'))
-        elif state[2] and state[1] and not (prev[1] and prev[2]) and not state[0]:
-            changes.append(CueChange(float(t), 'right'))
-        elif prev[2] and not state[2] and (prev[0] or prev[1]):
+        out_l, out_r, is_ready = el > on, er > on, r > on
+        if indicated is not None and not is_ready:
             changes.append(CueChange(float(t), 'away'))
-        prev = state
+            indicated = None
+        elif is_ready and out_l != out_r:  # exactly one hand out (both out: keep the last)
+            side = 'left' if out_l else 'right'
+            if side != indicated:
+                changes.append(CueChange(float(t), side))
+                indicated = side
     return changes
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Optional, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
 import rclpy
@@ -29,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 
+from handover_node.spinning import init_without_signal_handlers, stop_on_signal
 from sim_bridge.bridge_core import BridgeConfig, BridgeCore, Pacer
 from sim_bridge.conversions import (joint_state_msg, pose_stamped_msg,
                                     pose_to_arrays, seconds_to_stamp)
@@ -267,9 +268,11 @@ class SimBridgeNode(Node):
         kind = EventsExecutor if events else SingleThreadedExecutor
         return kind(context=self.context)
 
-    def run(self, executor: Executor, until: Optional[float] = None) -> None:
-        """Loop until shutdown (or wall time ``until``, monotonic): callbacks, ticks, publish."""
-        while rclpy.ok(context=self.context) and (until is None or time.monotonic() < until):
+    def run(self, executor: Executor, until: Optional[float] = None,
+            stopped: Callable[[], bool] = lambda: False) -> None:
+        """Loop until shutdown, ``stopped()`` or wall time ``until`` (monotonic)."""
+        while rclpy.ok(context=self.context) and not stopped() and \
+                (until is None or time.monotonic() < until):
             if self.follow:
                 self._follow_step(executor)
                 continue
@@ -378,12 +381,13 @@ def _period_multiple(rate: float, control_period: float) -> float:
 
 def main(args: Optional[Sequence[str]] = None) -> None:
     """Run the node (Jazzy demo idiom; exits cleanly on SIGINT / SIGTERM)."""
-    rclpy.init(args=args)
+    init_without_signal_handlers(args)  # a signal sets a flag; the loop ends cleanly
     node = SimBridgeNode()
     executor = node.make_executor()
     executor.add_node(node)
     try:
-        node.run(executor)
+        with stop_on_signal() as stopped:
+            node.run(executor, stopped=stopped)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

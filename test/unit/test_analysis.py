@@ -93,3 +93,13 @@ def test_cue_changes_from_intents():
     ready = np.array([1, 1, 1, 1, 1, 1, 0, 0, 0, 0], dtype=float)
     kinds = [(c.t, c.kind) for c in an.cue_changes(times, left, right, ready)]
     assert kinds == [(1.0, 'left'), (3.0, 'right'), (6.0, 'away')]
+
+
+def test_cue_change_through_both_hands_out():
+    """Switching hands through a moment with both out still counts as one change to the right."""
+    times = np.arange(6.0)
+    left = np.array([0, 1, 1, 0, 0, 0], dtype=float)
+    right = np.array([0, 0, 1, 1, 1, 0], dtype=float)
+    ready = np.ones(6)
+    kinds = [(c.t, c.kind) for c in an.cue_changes(times, left, right, ready)]
+    assert kinds == [(1.0, 'left'), (3.0, 'right')]
