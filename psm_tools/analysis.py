@@ -15,9 +15,9 @@ import numpy as np
 from handover_node.kinematics import Q_MAX, Q_MIN
 from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V
 
-__all__ = ['CueChange', 'RunLog', 'outcome_from_events', 'handover_time', 'count_reversals',
-           'limit_ratios', 'min_position_margin', 'reaction_latency', 'travel_towards',
-           'path_length', 'jerk_integral', 'cue_changes', 'summarize']
+__all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handover_time',
+           'count_reversals', 'limit_ratios', 'min_position_margin', 'reaction_latency',
+           'travel_towards', 'path_length', 'jerk_integral', 'cue_changes', 'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
@@ -127,7 +127,7 @@ def count_reversals(edge_act: np.ndarray, edge_phase: np.ndarray, columns: Seque
     return count
 
 
-def _derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def derivatives(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return velocity, acceleration and jerk by backward differences at a fixed period."""
     dq = np.diff(q, axis=0) / dt
     ddq = np.diff(dq, axis=0) / dt
@@ -140,7 +140,7 @@ def limit_ratios(q_cmd: np.ndarray, dt: float) -> dict:
 
     The command stream is differentiated at its own period `dt`, as a robot consuming it would.
     """
-    dq, ddq, dddq = _derivatives(np.asarray(q_cmd, dtype=float), dt)
+    dq, ddq, dddq = derivatives(np.asarray(q_cmd, dtype=float), dt)
     out = {}
     for name, values, limit in (('velocity', dq, FRANKA_V), ('acceleration', ddq, FRANKA_A),
                                 ('jerk', dddq, FRANKA_J)):
@@ -214,7 +214,7 @@ def path_length(ee: np.ndarray) -> float:
 
 def jerk_integral(q_cmd: np.ndarray, dt: float) -> float:
     """Return the integral of the squared joint jerk of the commands, summed over joints."""
-    _, _, dddq = _derivatives(np.asarray(q_cmd, dtype=float), dt)
+    _, _, dddq = derivatives(np.asarray(q_cmd, dtype=float), dt)
     return float(np.sum(dddq ** 2) * dt)
 
 

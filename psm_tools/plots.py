@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 
 from handover_node.kinematics import Q_MAX, Q_MIN  # noqa: E402
 from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V  # noqa: E402
-from psm_tools.analysis import RunLog  # noqa: E402
+from psm_tools.analysis import derivatives, RunLog  # noqa: E402
 
 __all__ = ['plot_activations_phases', 'plot_joints', 'plot_comparison']
 
@@ -35,6 +35,16 @@ def _mark_events(ax, log: RunLog, label: bool = False) -> None:
                     transform=ax.get_xaxis_transform(), ha='center', va='bottom')
     for c in log.cue_changes:
         ax.axvline(c.t, color='tab:purple', lw=0.8, ls=':', alpha=0.9)
+
+
+def _save(fig, path: str | pathlib.Path, title: str) -> pathlib.Path:
+    """Title, lay out, write and close a figure; return its path."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    out = pathlib.Path(path)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
 
 
 def plot_activations_phases(log: RunLog, path: str | pathlib.Path, title: str = '',
@@ -76,20 +86,13 @@ def plot_activations_phases(log: RunLog, path: str | pathlib.Path, title: str = 
         ax.set_ylim(-0.05, 1.1)
         ax.grid(alpha=0.3)
         _mark_events(ax, log)
-    fig.suptitle(title or 'Phase-state machine: activations Λ and phases Φ')
-    fig.tight_layout()
-    out = pathlib.Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path, title or 'Phase-state machine: activations Λ and phases Φ')
 
 
 def plot_joints(log: RunLog, dt: float, path: str | pathlib.Path, title: str = '') -> pathlib.Path:
     """Plot each joint command against its position limits, and the limit ratios over time."""
     q = log.q_cmd
-    dq = np.diff(q, axis=0) / dt
-    ddq = np.diff(dq, axis=0) / dt
-    dddq = np.diff(ddq, axis=0) / dt
+    dq, ddq, dddq = derivatives(q, dt)
     fig, axes = plt.subplots(4, 2, figsize=(12, 9), sharex=True)
     for j in range(7):
         ax = axes.flat[j]
@@ -114,12 +117,8 @@ def plot_joints(log: RunLog, dt: float, path: str | pathlib.Path, title: str = '
     ax.grid(alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel('simulated time (s)')
-    fig.suptitle(title or 'Joint commands against the Panda limits (red: position limits)')
-    fig.tight_layout()
-    out = pathlib.Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path,
+                 title or 'Joint commands against the Panda limits (red: position limits)')
 
 
 def plot_comparison(logs: dict, path: str | pathlib.Path, title: str = '') -> pathlib.Path:
@@ -167,9 +166,4 @@ def plot_comparison(logs: dict, path: str | pathlib.Path, title: str = '') -> pa
         ax.legend(**_LEGEND)
         ax.grid(alpha=0.3)
         _mark_events(ax, log)
-    fig.suptitle(title or 'Same scenario, both behaviours')
-    fig.tight_layout()
-    out = pathlib.Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path, title or 'Same scenario, both behaviours')
