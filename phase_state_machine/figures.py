@@ -34,6 +34,16 @@ def _plt():
     return plt
 
 
+def _save(fig, out: str, name: str, dpi: int, tight: bool = True) -> str:
+    """Lay out (unless 3-D), write ``out/name`` and close the figure; return the path."""
+    if tight:
+        fig.tight_layout()
+    path = os.path.join(out, name)
+    fig.savefig(path, dpi=dpi)
+    _plt().close(fig)
+    return path
+
+
 def _ring_run(duration: float = 12.0) -> dict:
     """Run the canonical ring (α0 = 10, bias 5e-5) and record its outputs."""
     psm = PhaseStateMachine(RING, PSMParams(alpha=10.0))
@@ -70,10 +80,7 @@ def fig_attractor(out: str) -> str:
     ax.set_title('3-state SHC ring 1→2→3→1 (α0 = 10, bias 5e-5, γ = 2)')
     ax.view_init(elev=25, azim=35)
     ax.legend(loc='upper left')
-    path = os.path.join(out, 'attractor_3state.png')
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'attractor_3state.png', dpi=110, tight=False)
 
 
 def fig_activations(out: str) -> str:
@@ -97,11 +104,7 @@ def fig_activations(out: str) -> str:
     for a in (a1, a2):
         a.grid(alpha=0.3)
         a.set_ylim(-0.05, 1.05)
-    fig.tight_layout()
-    path = os.path.join(out, 'activations_phases.png')
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'activations_phases.png', dpi=110)
 
 
 def _fork_traj(g0, ratio: float, g1=None, switch_phase: float = 0.25,
@@ -161,11 +164,7 @@ def fig_greediness(out: str) -> str:
            drop_bias=True)
     fig.suptitle('Greediness, fork 0→1 / 0→2, bias ratios 0.3…3.3 (black: before the '
                  'change, red dot: the change, red dashed: after)')
-    fig.tight_layout()
-    path = os.path.join(out, 'greediness_symmetric.png')
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'greediness_symmetric.png', dpi=100)
 
 
 def fig_nonpositive(out: str) -> str:
@@ -178,11 +177,7 @@ def fig_nonpositive(out: str) -> str:
     _panel(axs[2], (1, 1, 1), (1, -2, -2), '(c) → g = [1, -2, -2]: reverses, balances',
            drop_bias=True, switch_phase=0.4)
     fig.suptitle('Non-positive greediness set mid-transition (black: g = [1, 1, 1], red: after)')
-    fig.tight_layout()
-    path = os.path.join(out, 'greediness_nonpositive.png')
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'greediness_nonpositive.png', dpi=100)
 
 
 def fig_reconsider(out: str) -> str:
@@ -195,11 +190,7 @@ def fig_reconsider(out: str) -> str:
         _panel(ax, (1, 1, 1), g1, title, switch_phase=0.15)
     fig.suptitle('Reconsidering: g changed asymmetrically at Φ = 0.15 (black: g = [1, 1, 1], '
                  'red: after)')
-    fig.tight_layout()
-    path = os.path.join(out, 'reconsideration.png')
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'reconsideration.png', dpi=100)
 
 
 def fig_speeds(out: str) -> str:
@@ -236,11 +227,7 @@ def fig_speeds(out: str) -> str:
     a2.legend(fontsize=9)
     for a in (a1, a2):
         a.grid(alpha=0.3, which='both')
-    fig.tight_layout()
-    path = os.path.join(out, 'speeds.png')
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, out, 'speeds.png', dpi=100)
 
 
 FIGURES = {'attractor': fig_attractor, 'activations': fig_activations,
