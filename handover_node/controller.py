@@ -10,6 +10,8 @@ them are conditioned on the IK of ``hand + (0, 0, tcp_offset)``, gripper pointin
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -63,6 +65,7 @@ class _Hand:
     last_time: float = -np.inf
     status: str = 'default'
     settled: bool = True
+    offered: bool = True                    # the person offers this hand (cues), or no cues yet
 
 
 class HandoverController:
@@ -147,6 +150,24 @@ class HandoverController:
                 raise ValueError(f'{side} hand position must be a finite (3,) vector, got {pos}')
             self._hands[side].position = p.copy()
 
+    def set_cues(self, cues: Mapping[str, float]) -> None:
+        """Take psm_node's cues: which hands the person offers (``hand.follow_min_*``).
+
+        Uses ``readiness`` and ``extension_left`` / ``extension_right`` (in [0, 1]); a hand
+        not offered keeps its last offer goal instead of following the perceived hand. Missing
+        names leave that side as it was; a non-finite value raises ValueError.
+        """
+        hc = self.config.hand
+        ready = cues.get('readiness')
+        for side, hand in self._hands.items():
+            ext = cues.get(f'extension_{side}')
+            if ext is None or ready is None:
+                continue
+            if not (math.isfinite(ext) and math.isfinite(ready)):
+                raise ValueError(f'cues: expected finite readiness and extension_{side}, got '
+                                 f'{ready!r}, {ext!r}')
+            hand.offered = ready >= hc.follow_min_readiness and ext >= hc.follow_min_extension
+
     @property
     def offer_joints(self) -> dict[str, np.ndarray]:
         """Return the joint goal of each hand side (IK of the hand, or the default offer pose)."""
@@ -173,6 +194,8 @@ class HandoverController:
             if hand.solved_at is not None and hand.settled and \
                     np.linalg.norm(hand.position - hand.solved_at) <= hc.min_move:
                 continue
+            if not hand.offered and hand.settled:
+                continue  # hold the goal where the hand was last offered (or the default)
             if self._time - hand.last_time < hc.min_interval:
                 continue
             target = hand.position + np.array([0.0, 0.0, hc.tcp_offset])

@@ -132,6 +132,28 @@ def phase_velocities_from_named(msg: JointState, states: Sequence[str],
     return out
 
 
+#: The /psm/cues entries the controller uses (which hands the person offers).
+OFFER_CUES = ('readiness', 'extension_left', 'extension_right')
+
+
+def offer_cues_from_msg(msg: JointState) -> Dict[str, float]:
+    """Return readiness and the hand extensions from /psm/cues (names -> position, finite)."""
+    if len(msg.position) != len(msg.name):
+        raise InputRejected('size', f'/psm/cues: {len(msg.name)} names but '
+                                    f'{len(msg.position)} positions')
+    index = {name: k for k, name in enumerate(msg.name)}
+    out = {}
+    for name in OFFER_CUES:
+        k = index.get(name)
+        if k is None:
+            raise InputRejected('names', f'/psm/cues: cue {name!r} missing')
+        value = float(msg.position[k])
+        if not math.isfinite(value):
+            raise InputRejected('nonfinite', f'/psm/cues: non-finite {name}')
+        out[name] = value
+    return out
+
+
 def hand_from_pose(msg: PoseStamped, frame_id: str, topic: str) -> np.ndarray:
     """Return the hand position (3,) of a PoseStamped in ``frame_id`` (finite)."""
     if msg.header.frame_id != frame_id:

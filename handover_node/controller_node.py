@@ -41,7 +41,8 @@ from std_msgs.msg import Float64MultiArray, String
 __all__ = ['ControllerNodeConfig', 'HandoverControllerNode', 'TickTimes', 'main', 'INPUTS']
 
 #: Input names (keys of ages and rejection counts in /diagnostics).
-INPUTS = ('graph', 'activations', 'phases', 'named', 'joint_states', 'left_hand', 'right_hand')
+INPUTS = ('graph', 'activations', 'phases', 'named', 'joint_states', 'left_hand', 'right_hand',
+          'cues')
 _TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout')
 
 
@@ -129,7 +130,8 @@ class HandoverControllerNode(Node):
     Subscriptions: ``/psm/graph`` (String JSON, transient local), ``/psm/activations``,
     ``/psm/phases`` (Float64MultiArray n x n), ``/psm/named`` (JointState, dΦ/dt as velocity),
     ``/joint_states`` (JointState, by name), ``/human/left_hand``, ``/human/right_hand``
-    (PoseStamped, best effort).
+    (PoseStamped, best effort), ``/psm/cues`` (JointState: readiness and the hand extensions
+    decide which hand goals follow their hands, ``hand.follow_min_*`` of the motion file).
 
     Publications (every tick once a joint state has arrived): the arm command
     (Float64MultiArray, 7 positions), the gripper command (Float64MultiArray, 1 opening per
@@ -189,6 +191,7 @@ class HandoverControllerNode(Node):
         self._dq: Optional[np.ndarray] = None
         self._finger: Optional[float] = None
         self._hands: Dict[str, Optional[np.ndarray]] = {'left': None, 'right': None}
+        self._cues: Optional[Dict[str, float]] = None
         self._arrival: Dict[str, float] = {k: -math.inf for k in INPUTS}
         self.received = {k: 0 for k in INPUTS}
         self.rejected = cc.count_table(INPUTS)
@@ -226,6 +229,7 @@ class HandoverControllerNode(Node):
                 SENSOR_QOS),
             sub(PoseStamped, '/human/right_hand', lambda m: self._on_hand('right', m),
                 SENSOR_QOS),
+            sub(JointState, '/psm/cues', self._on_cues, RELIABLE_QOS),
         ]
         self.timer = self.create_timer(self.period, self._on_tick)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -357,6 +361,17 @@ class HandoverControllerNode(Node):
             self._finger = finger
         self._arrival['joint_states'] = self._now()
 
+    def _on_cues(self, msg: JointState) -> None:
+        """Take which hands the person offers from psm_node's cues (offer goals hold otherwise)."""
+        self.received['cues'] += 1
+        try:
+            cues = cc.offer_cues_from_msg(msg)
+        except cc.InputRejected as exc:
+            self._reject('cues', exc)
+            return
+        self._cues = cues
+        self._arrival['cues'] = self._now()
+
     def _on_hand(self, side: str, msg: PoseStamped) -> None:
         """Store a perceived hand position (frame and finiteness checked)."""
         which = f'{side}_hand'
@@ -399,6 +414,8 @@ class HandoverControllerNode(Node):
         hands = {s: (p if self._age(f'{s}_hand', now) <= self.cfg.hand_timeout else None)
                  for s, p in self._hands.items()}
         core.set_hand_positions(hands['left'], hands['right'])
+        if self._cues is not None:
+            core.set_cues(self._cues)
         reason = self._stale_reason(now)
         t0, c0 = time.perf_counter(), time.thread_time()
         if reason:

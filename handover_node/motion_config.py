@@ -166,12 +166,21 @@ class MixerConfig:
 
 @dataclasses.dataclass(frozen=True)
 class HandConfig:
-    """Handover location: TCP offset above the hand, re-IK thresholds, conditioning spread."""
+    """Handover location: TCP offset above the hand, re-IK thresholds, conditioning spread.
+
+    ``follow_min_extension``, ``follow_min_readiness``: an offer goal follows its perceived hand
+    only while the person offers that hand (its extension cue and the readiness cue at least
+    these); otherwise it holds where the hand was last offered, so a reach being called off
+    never chases a hand that is being pulled back or swept aside by a turning torso. 0 follows
+    the hand always.
+    """
 
     tcp_offset: float = 0.05
     min_move: float = 0.005
     min_interval: float = 0.02
     via_std: float = 1e-4
+    follow_min_extension: float = 0.5
+    follow_min_readiness: float = 0.99
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -180,6 +189,9 @@ class HandConfig:
         if not (self.min_move >= 0 and self.min_interval >= 0):
             raise ValueError('hand.min_move and hand.min_interval must be >= 0')
         _positive('hand.via_std', self.via_std)
+        for f in ('follow_min_extension', 'follow_min_readiness'):
+            if not (0.0 <= getattr(self, f) <= 1.0):
+                raise ValueError(f'hand.{f} must be in [0, 1], got {getattr(self, f)}')
 
 
 @dataclasses.dataclass(frozen=True)

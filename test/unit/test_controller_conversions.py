@@ -116,3 +116,18 @@ def test_rotation_to_quaternion_round_trips_on_random_rotations() -> None:
         np.testing.assert_allclose(_quat_to_rot(out), _quat_to_rot(q), atol=1e-12)
     down = np.diag([1.0, -1.0, -1.0])  # gripper pointing down: 180° about x
     np.testing.assert_allclose(np.abs(cc.rot_to_quat_xyzw(down)), [1.0, 0, 0, 0], atol=1e-12)
+
+
+def test_offer_cues_from_psm_cues_message():
+    msg = JointState(name=['readiness', 'proximity', 'extension_left', 'extension_right'],
+                     position=[0.9, 1.0, 0.7, 0.1])
+    assert cc.offer_cues_from_msg(msg) == {'readiness': 0.9, 'extension_left': 0.7,
+                                           'extension_right': 0.1}
+    for bad, reason in ((JointState(name=['readiness'], position=[1.0]), 'names'),
+                        (JointState(name=['readiness', 'extension_left', 'extension_right'],
+                                    position=[1.0, 0.5]), 'size'),
+                        (JointState(name=['readiness', 'extension_left', 'extension_right'],
+                                    position=[1.0, math.nan, 0.0]), 'nonfinite')):
+        with pytest.raises(cc.InputRejected) as err:
+            cc.offer_cues_from_msg(bad)
+        assert err.value.reason == reason

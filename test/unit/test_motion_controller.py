@@ -212,3 +212,34 @@ def test_min_weight_skip_changes_commands_negligibly():
         b = ctl_skip.tick(out.activations, out.phases, out.phase_velocities)
         worst = max(worst, float(np.max(np.abs(a.q_cmd - b.q_cmd))))
     assert worst < 1e-5, worst
+
+
+def test_offer_goal_holds_while_the_hand_is_not_offered(config, library):
+    """A hand pulled back (extension cue low) or a person turned away: the goal stays put."""
+    c = make(config, library)
+    offered = np.array([0.58, -0.22, 0.38])
+    moved = offered + np.array([-0.15, 0.25, -0.2])   # e.g. swept aside by a turning torso
+
+    def ticks(n, hand, cues):
+        c.set_cues(cues)
+        for t, lam, phi, dphi in list(handover_sweep())[:n]:
+            c.set_hand_positions(left=hand)
+            c.tick(lam, phi, dphi)
+        return c.offer_joints['left']
+
+    q_offered = ticks(60, offered, {'readiness': 1.0, 'extension_left': 1.0,
+                                    'extension_right': 0.0})
+    assert c.hand_status['left'] == 'converged'
+    for cues in ({'readiness': 1.0, 'extension_left': 0.2, 'extension_right': 0.0},
+                 {'readiness': 0.5, 'extension_left': 1.0, 'extension_right': 0.0}):
+        q_held = ticks(60, moved, cues)
+        np.testing.assert_array_equal(q_held, q_offered)
+    # offered again: the goal follows the hand to its new place
+    q_follow = ticks(60, moved, {'readiness': 1.0, 'extension_left': 1.0,
+                                 'extension_right': 0.0})
+    assert np.max(np.abs(q_follow - q_offered)) > 0.1
+    tcp = c.kin.fk(q_follow)[0]
+    assert np.linalg.norm(tcp - (moved + [0.0, 0.0, config.hand.tcp_offset])) < 0.01
+    with pytest.raises(ValueError, match='finite'):
+        c.set_cues({'readiness': float('nan'), 'extension_left': 1.0})
+    c.set_cues({'unrelated': 1.0})  # names it does not use are ignored
