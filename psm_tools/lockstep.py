@@ -22,9 +22,11 @@ from typing import Callable, Optional
 import numpy as np
 
 from handover_node.controller import HandoverController
+from handover_node.cues import CUE_NAMES
 from handover_node.motion_config import MotionConfig
 from handover_node.psm_runner import HandoverPSM, load_handover_config, default_handover_file
 from psm_tools.analysis import RunLog, cue_changes, summarize
+from sim_bridge.bridge_core import BridgeConfig, VelocityFeedForward
 from sim_bridge.human import Scenario, perceive, person_poses, person_state
 from sim_bridge.physics import HandoverSim, SimConfig, steps_per_period
 
@@ -101,6 +103,9 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     substeps = steps_per_period(dt, sim.timestep)
     ctl.reset(sim.joint_positions()[:7], sim.joint_velocities()[:7],
               gripper=sim.joint_positions()[7])
+    # drive the arm as sim_bridge does: positions plus the feed-forward derived from them
+    bcfg = BridgeConfig()
+    feedforward = VelocityFeedForward(dt, bcfg.feedforward_time_constant)
     rng = np.random.default_rng(scenario.seed)
     period = 1.0 / scenario.perception.rate
     next_perception = 0.0
@@ -130,8 +135,9 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         tcp, _ = ctl.kin.fk(q_meas)
         runner.update_tcp(tcp, t, 'panda_link0')
         out = runner.tick(t, dt)
+        ctl.set_cues(dict(zip(CUE_NAMES, out.cues.tolist())))
         cmd = ctl.tick(out.activations, out.phases, out.phase_velocities)
-        sim.set_arm_command(cmd.q_cmd)
+        sim.set_arm_command(cmd.q_cmd, feedforward.update(cmd.q_cmd, t))
         sim.set_gripper_command(cmd.gripper)
         sim.step(substeps)
         events.extend(sim.pop_events())
@@ -163,6 +169,5 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     metrics = summarize(log, dt, final_holder=holder)
     metrics.update(scenario=scenario.name, behaviour=behaviour, duration_s=scenario.duration,
                    expected_outcome=scenario.outcome)
-    from handover_node.cues import CUE_NAMES
     return LockstepResult(scenario.name, behaviour, log, metrics, list(CUE_NAMES), arr['cues'],
                           arr['grip'], arr['qm'], holder, time.perf_counter() - wall0, dt)

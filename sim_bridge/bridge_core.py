@@ -79,6 +79,47 @@ class BridgeStats:
     arm_commands: int = 0
 
 
+class VelocityFeedForward:
+    """The joint velocity feed-forward derived from a stream of position-only arm commands.
+
+    The command message carries positions only (like ros2_control's forward position
+    controller); the bridge differentiates consecutive commands (clipped to the Panda's
+    velocity limits) and low-passes them with ``time_constant``. A gap longer than ``timeout``
+    (> 0) resets it to zero. The lock-step evaluation uses the same object, so both drive the
+    simulated arm the same way.
+    """
+
+    def __init__(self, control_period: float, time_constant: float, timeout: float = 0.0,
+                 enabled: bool = True) -> None:
+        """Configure; see the class docstring."""
+        self.control_period = float(control_period)
+        self.time_constant = float(time_constant)
+        self.timeout = float(timeout)
+        self.enabled = bool(enabled)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the command history."""
+        self.value = np.zeros(7)
+        self._last: Optional[np.ndarray] = None
+        self.last_time: Optional[float] = None
+
+    def update(self, q: np.ndarray, now: float) -> np.ndarray:
+        """Take the command ``q`` received at ``now`` (s); return the feed-forward (rad/s)."""
+        if self.enabled and self._last is not None:
+            dt = now - self.last_time
+            if 0 < self.timeout < dt:
+                self.value = np.zeros(7)
+            elif dt > 0.5 * self.control_period:
+                raw = np.clip((q - self._last) / dt, -ARM_DQ_MAX, ARM_DQ_MAX)
+                alpha = dt / (dt + self.time_constant)
+                self.value = self.value + alpha * (raw - self.value)
+        if self._last is None or now > self.last_time:
+            self.last_time = now
+        self._last = q
+        return self.value
+
+
 class BridgeCore:
     """Commands in, physics ticks, readouts out.
 
@@ -99,17 +140,15 @@ class BridgeCore:
                                                   config.control_period)
         self.stats = BridgeStats()
         self.ticks = 0
-        self._last_cmd: Optional[np.ndarray] = None
-        self._last_cmd_time: Optional[float] = None
-        self._dq_ff = np.zeros(7)
+        self.feedforward = VelocityFeedForward(
+            config.control_period, config.feedforward_time_constant, config.command_timeout,
+            config.velocity_feedforward)
         self._holding = False
 
     def reset(self) -> None:
         """Reset the physics to ``home`` and forget the command history (not the counters)."""
         self.sim.reset()
-        self._last_cmd = None
-        self._last_cmd_time = None
-        self._dq_ff = np.zeros(7)
+        self.feedforward.reset()
         self._holding = False
 
     def on_arm_command(self, values: Sequence[float]) -> str:
@@ -119,19 +158,8 @@ class BridgeCore:
         except ValueError:
             self.stats.rejected_arm += 1
             return 'rejected'
-        now = self.sim.time
-        if self.config.velocity_feedforward and self._last_cmd is not None:
-            dt = now - self._last_cmd_time
-            if 0 < self.config.command_timeout < dt:
-                self._dq_ff = np.zeros(7)
-            elif dt > 0.5 * self.config.control_period:
-                raw = np.clip((q - self._last_cmd) / dt, -ARM_DQ_MAX, ARM_DQ_MAX)
-                alpha = dt / (dt + self.config.feedforward_time_constant)
-                self._dq_ff = self._dq_ff + alpha * (raw - self._dq_ff)
-        if self._last_cmd is None or now > self._last_cmd_time:
-            self._last_cmd_time = now
-        self._last_cmd = q
-        clamped = self.sim.set_arm_command(q, self._dq_ff)
+        dq_ff = self.feedforward.update(q, self.sim.time)
+        clamped = self.sim.set_arm_command(q, dq_ff)
         self._holding = False
         self.stats.arm_commands += 1
         if np.any(clamped):
@@ -168,17 +196,15 @@ class BridgeCore:
 
     def command_age(self) -> float:
         """Return the sim time (s) since the last arm command (inf if none yet)."""
-        if self._last_cmd_time is None:
-            return float('inf')
-        return self.sim.time - self._last_cmd_time
+        last = self.feedforward.last_time
+        return float('inf') if last is None else self.sim.time - last
 
     def tick(self) -> list[tuple[float, str]]:
         """Advance one control period; hold the pose on a command timeout; return the events."""
         timeout = self.config.command_timeout
-        if (timeout > 0 and not self._holding and self._last_cmd_time is not None
-                and self.command_age() > timeout):
+        if timeout > 0 and not self._holding and self.command_age() > timeout:
             self.sim.hold()
-            self._dq_ff = np.zeros(7)
+            self.feedforward.value = np.zeros(7)
             self._holding = True
             self.stats.timeouts += 1
         self.sim.step(self.steps)
