@@ -44,6 +44,7 @@ setup(
             'psm-render = sim_bridge.render:main',
             'psm-handover-eval = psm_tools.evaluate:main',
             'psm-handover-demo = psm_tools.demo:main',
+            'psm-handover-sweep = psm_tools.sweep:main',
         ],
     },
 )

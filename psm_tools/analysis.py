@@ -16,8 +16,9 @@ from handover_node.kinematics import Q_MAX, Q_MIN
 from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V
 
 __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handover_time',
-           'count_reversals', 'limit_ratios', 'min_position_margin', 'reaction_latency',
-           'travel_towards', 'path_length', 'jerk_integral', 'cue_changes', 'summarize']
+           'handover_duration', 'count_reversals', 'limit_ratios', 'min_position_margin',
+           'reaction_latency', 'travel_towards', 'path_length', 'jerk_integral', 'cue_changes',
+           'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
@@ -103,6 +104,19 @@ def handover_time(events: Sequence[tuple]) -> Optional[float]:
         if name.startswith('handed_over:'):
             return float(t)
     return None
+
+
+def handover_duration(events: Sequence[tuple], changes: Sequence[CueChange]) -> Optional[float]:
+    """Return the time (s) from the person's first offer (first hand cue) to the transfer.
+
+    The interaction as the person lives it: the scripted wait before anyone offers a hand is the
+    same for every behaviour and is left out. None without a transfer or an offer before it.
+    """
+    done = handover_time(events)
+    first = next((c.t for c in changes if c.kind in ('left', 'right')), None)
+    if done is None or first is None or first > done:
+        return None
+    return float(done - first)
 
 
 def count_reversals(edge_act: np.ndarray, edge_phase: np.ndarray, columns: Sequence[int],
@@ -270,6 +284,7 @@ def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dic
     return {
         'outcome': outcome_from_events(log.events, final_holder),
         'handover_time_s': handover_time(log.events),
+        'handover_duration_s': handover_duration(log.events, log.cue_changes),
         'reversals': count_reversals(log.edge_act, log.edge_phase, reach_cols),
         'limit_ratio': limit_ratios(log.q_cmd, dt),
         'min_position_margin_rad': min_position_margin(log.q_cmd),

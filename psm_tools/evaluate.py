@@ -24,12 +24,12 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
-__all__ = ['main', 'evaluate_file', 'suite_table', 'BEHAVIOURS']
+__all__ = ['main', 'evaluate_file', 'suite_table', 'change_of_mind_reaction', 'BEHAVIOURS']
 
 BEHAVIOURS = ('psm', 'fsm')
 COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_s',
-           'reaction_s', 'travel_after_away_m', 'reversals', 'path_length_m', 'jerk_integral',
-           'velocity', 'acceleration', 'jerk', 'min_margin_rad']
+           'handover_duration_s', 'reaction_s', 'travel_after_away_m', 'reversals',
+           'path_length_m', 'jerk_integral', 'velocity', 'acceleration', 'jerk', 'min_margin_rad']
 
 
 def _progress(name: str):
@@ -52,7 +52,7 @@ def evaluate_file(path: str, behaviour: str = 'psm', quiet: bool = False,
     return (metrics, result) if keep_log else metrics
 
 
-def _reaction(m: dict) -> Optional[float]:
+def change_of_mind_reaction(m: dict) -> Optional[float]:
     """Return the slowest reaction to a change of mind (the last hand or away cue after the first).
 
     The first cue starts the negotiation; later cues (another hand, turning away) are changes of
@@ -74,7 +74,9 @@ def _row(m: dict) -> dict:
     return {'scenario': m['scenario'], 'behaviour': m['behaviour'], 'expected': expected or '',
             'outcome': m['outcome'],
             'ok': '' if expected is None else ('yes' if m['outcome'] == expected else 'NO'),
-            'handover_time_s': m['handover_time_s'], 'reaction_s': _reaction(m),
+            'handover_time_s': m['handover_time_s'],
+            'handover_duration_s': m.get('handover_duration_s'),
+            'reaction_s': change_of_mind_reaction(m),
             'travel_after_away_m': max(away) if away else None, 'reversals': m['reversals'],
             'path_length_m': m['path_length_m'], 'jerk_integral': m['jerk_integral'],
             'velocity': lr['velocity'], 'acceleration': lr['acceleration'], 'jerk': lr['jerk'],

@@ -103,3 +103,12 @@ def test_cue_change_through_both_hands_out():
     ready = np.ones(6)
     kinds = [(c.t, c.kind) for c in an.cue_changes(times, left, right, ready)]
     assert kinds == [(1.0, 'left'), (3.0, 'right')]
+
+
+def test_handover_duration_from_the_first_offer():
+    changes = [an.CueChange(7.2, 'left'), an.CueChange(8.0, 'away'), an.CueChange(9.5, 'right')]
+    events = [(0.0, 'reset'), (1.6, 'grasped'), (11.0, 'handed_over:right')]
+    assert an.handover_duration(events, changes) == pytest.approx(3.8)
+    assert an.handover_duration(events[:2], changes) is None            # no transfer
+    assert an.handover_duration(events, [an.CueChange(8.0, 'away')]) is None   # no offer
+    assert an.handover_duration(events, [an.CueChange(12.0, 'left')]) is None  # offer after
