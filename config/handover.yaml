@@ -82,3 +82,7 @@ handover:
   start_transitions: [home->at_object]
   count_phase: 0.5
   done_greediness: -1.0
+  # The discrete baseline (behaviour fsm) reads each cue as a condition, 1 at or above this and
+  # 0 below, like a state machine's guards ("left hand out"). 0: it sees the graded cues and
+  # commits at the first trace of a drive (its hair-trigger variant).
+  fsm_cue_threshold: 0.5

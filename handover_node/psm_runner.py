@@ -59,6 +59,7 @@ class HandoverConfig:
     start_transitions: Tuple[str, ...] = ('home->at_object',)
     count_phase: float = 0.5
     done_greediness: float = -1.0
+    fsm_cue_threshold: float = 0.5
 
     def __post_init__(self) -> None:
         """Validate the types of the blocks; the graph and mapping are checked when built."""
@@ -79,6 +80,11 @@ class HandoverConfig:
                 or not math.isfinite(self.done_greediness)):
             raise ConfigError('handover.done_greediness: expected a finite number, got '
                               f'{self.done_greediness!r}')
+        if (isinstance(self.fsm_cue_threshold, bool)
+                or not isinstance(self.fsm_cue_threshold, (int, float))
+                or not 0.0 <= self.fsm_cue_threshold < 1.0):
+            raise ConfigError('handover.fsm_cue_threshold: expected a number in [0, 1), got '
+                              f'{self.fsm_cue_threshold!r}')
         for name in ('release_states', 'start_transitions'):
             value = getattr(self, name)
             if isinstance(value, str) or not all(isinstance(v, str) for v in value):
@@ -102,7 +108,7 @@ class HandoverConfig:
         if not isinstance(book, Mapping):
             raise ConfigError('handover: expected a mapping')
         allowed = {'max_handovers', 'home', 'release_states', 'start_transitions', 'count_phase',
-                   'done_greediness'}
+                   'done_greediness', 'fsm_cue_threshold'}
         for key in book:
             if key not in allowed:
                 raise ConfigError(f'handover.{key}: unknown key (known: '
@@ -179,6 +185,7 @@ class HandoverPSM:
             raise ConfigError(f'max_dt: expected a positive number, got {max_dt!r}')
         self.config = config
         self.behaviour = behaviour
+        self._guard_threshold = float(config.fsm_cue_threshold) if behaviour == 'fsm' else 0.0
         self.max_dt = float(max_dt)
         self.exact_phase_velocity = bool(exact_phase_velocity)
         self._prev_phi: Optional[np.ndarray] = None
@@ -265,14 +272,22 @@ class HandoverPSM:
         return cues, bias.copy(), greed.copy()
 
     def _inputs(self, now: float) -> Tuple[Dict[str, float], np.ndarray, np.ndarray, bool]:
-        """Return the inputs and whether they changed since the last call (cached arrays)."""
+        """Return the inputs and whether they changed since the last call (cached arrays).
+
+        The discrete baseline reads its cues as conditions: each is 1 at or above
+        ``fsm_cue_threshold`` and 0 below (0 turns this off), as a state machine's guards would.
+        """
         cues = self.cue_estimator.cues(now)
+        seen = cues
+        if self._guard_threshold > 0.0:
+            th = self._guard_threshold
+            seen = {k: (1.0 if v >= th else 0.0) for k, v in cues.items()}
         done = self.handovers >= self.config.max_handovers
-        key = (tuple(cues.values()), tuple(self.mapping.gains.values()), done)
+        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done)
         changed = key != self._inputs_key
         if changed:
             self._inputs_key = key
-            bias, greed = self.mapping.evaluate(cues)
+            bias, greed = self.mapping.evaluate(seen)
             if done:
                 bias[self._start_edges] = 0.0
                 greed[self._start_targets] = self.config.done_greediness

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import pathlib
 from typing import Callable, Dict, List, Optional
@@ -11,6 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
+from handover_node.cues import CUE_NAMES
 from handover_node.psm_runner import (ConfigError, HandoverConfig, HandoverPSM,
                                       load_handover_config)
 from sim_bridge.human import hand_position, TORSO_HEIGHT, yaw_to_quat_xyzw
@@ -232,6 +234,23 @@ def test_fsm_behaviour_is_discrete():
     assert r.state('offer_left')[-1] > 0.99
     acts = np.array([o.activations for o in r.out])
     assert np.all(np.isclose(acts.max(axis=(1, 2)), 1.0))
+
+
+def test_fsm_reads_cues_as_conditions():
+    """The baseline's guard is the cue threshold: a hand 30 % out starts nothing, 60 % does."""
+    r = holding_run('fsm')
+    r.run(lambda t: person(left=0.3), 9.0)
+    assert r.state('holding')[-1] > 0.99
+    ext = r.out[-1].cues[CUE_NAMES.index('extension_left')]
+    assert 0.05 < ext < 0.95  # the published cues stay graded
+    r.run(lambda t: person(left=0.6), 9.5)
+    assert r.edge('holding->offer_left')[-1] > 0.99
+    # threshold 0: the graded cues, any trace of a drive commits (the hair-trigger variant)
+    cfg = load_handover_config(REPO / 'config' / 'handover.yaml')
+    hair = Run('fsm')
+    hair.psm = HandoverPSM(dataclasses.replace(cfg, fsm_cue_threshold=0.0), behaviour='fsm')
+    hair.run(lambda t: person(), 7.0).run(lambda t: person(left=0.3), 9.0)
+    assert hair.edge('holding->offer_left')[-1] > 0.99 or hair.state('offer_left')[-1] > 0.99
 
 
 def test_outputs_bounded_and_sum_to_one():
