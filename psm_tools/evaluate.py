@@ -24,12 +24,14 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
-__all__ = ['main', 'evaluate_file', 'suite_table', 'change_of_mind_reaction', 'BEHAVIOURS']
+__all__ = ['main', 'evaluate_file', 'suite_table', 'first_offer_reaction',
+           'change_of_mind_reaction', 'BEHAVIOURS']
 
 BEHAVIOURS = ('psm', 'fsm')
 COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_s',
-           'handover_duration_s', 'reaction_s', 'travel_after_away_m', 'reversals',
-           'path_length_m', 'jerk_integral', 'velocity', 'acceleration', 'jerk', 'min_margin_rad']
+           'handover_duration_s', 'reaction_offer_s', 'reaction_change_s', 'travel_after_away_m',
+           'reversals', 'path_length_m', 'jerk_integral', 'velocity', 'acceleration', 'jerk',
+           'min_margin_rad']
 
 
 def _progress(name: str):
@@ -52,19 +54,25 @@ def evaluate_file(path: str, behaviour: str = 'psm', quiet: bool = False,
     return (metrics, result) if keep_log else metrics
 
 
-def change_of_mind_reaction(m: dict) -> Optional[float]:
-    """Return the slowest reaction to a change of mind (the last hand or away cue after the first).
-
-    The first cue starts the negotiation; later cues (another hand, turning away) are changes of
-    mind, which is what the behaviours differ in. For a single cue, its own latency.
-    """
+def first_offer_reaction(m: dict) -> Optional[float]:
+    """Return the reaction to the first cue (the person's first offer), None without cues."""
     lat = [r['latency_s'] for r in m['reactions']]
     if not lat:
         return None
-    later = lat[1:] if len(lat) > 1 else lat
-    if any(v is None for v in later):
-        return math.inf
-    return max(later)
+    return math.inf if lat[0] is None else lat[0]
+
+
+def change_of_mind_reaction(m: dict) -> Optional[float]:
+    """Return the reaction to the first change of mind (the second cue: another hand, or away).
+
+    The first cue starts the negotiation; the second is where the behaviours differ: a reach is
+    under way and has to be corrected. Later cues (a new offer after coming back) are new
+    negotiations; all of them are in the JSON. None when the person never changes their mind.
+    """
+    lat = [r['latency_s'] for r in m['reactions']]
+    if len(lat) < 2:
+        return None
+    return math.inf if lat[1] is None else lat[1]
 
 
 def _row(m: dict) -> dict:
@@ -76,7 +84,8 @@ def _row(m: dict) -> dict:
             'ok': '' if expected is None else ('yes' if m['outcome'] == expected else 'NO'),
             'handover_time_s': m['handover_time_s'],
             'handover_duration_s': m.get('handover_duration_s'),
-            'reaction_s': change_of_mind_reaction(m),
+            'reaction_offer_s': first_offer_reaction(m),
+            'reaction_change_s': change_of_mind_reaction(m),
             'travel_after_away_m': max(away) if away else None, 'reversals': m['reversals'],
             'path_length_m': m['path_length_m'], 'jerk_integral': m['jerk_integral'],
             'velocity': lr['velocity'], 'acceleration': lr['acceleration'], 'jerk': lr['jerk'],

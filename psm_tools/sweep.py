@@ -36,7 +36,7 @@ DEFAULT_DELAYS = (0.3, 0.6, 0.9, 1.2, 1.5)
 MIN_DELAY = 0.3
 FAMILIES = ('switch', 'glance')
 BEHAVIOURS = ('psm', 'fsm')
-COLUMNS = ['family', 'delay_s', 'behaviour', 'outcome', 'ok', 'reaction_s',
+COLUMNS = ['family', 'delay_s', 'behaviour', 'outcome', 'ok', 'reaction_change_s',
            'handover_duration_s', 'travel_after_away_m', 'max_limit_ratio']
 
 
@@ -92,7 +92,7 @@ def _job(args) -> dict:
     away = [r.get('travel_towards_person_m') for r in m['reactions'] if r['cue'] == 'away']
     return {'family': family, 'delay_s': delay, 'behaviour': behaviour, 'outcome': m['outcome'],
             'ok': 'yes' if m['outcome'] == data['expect']['outcome'] else 'NO',
-            'reaction_s': change_of_mind_reaction(m),
+            'reaction_change_s': change_of_mind_reaction(m),
             'handover_duration_s': m['handover_duration_s'],
             'travel_after_away_m': max(away) if away else None,
             'max_limit_ratio': max(m['limit_ratio'].values())}
@@ -116,7 +116,7 @@ def sweep_table(rows: Sequence[dict]) -> str:
             p, f = by.get((family, delay, 'psm')), by.get((family, delay, 'fsm'))
             if p is None or f is None:
                 continue
-            rp, rf = p['reaction_s'], f['reaction_s']
+            rp, rf = p['reaction_change_s'], f['reaction_change_s']
             ratio = f'{rf / rp:.1f}x' if rp and rf is not None and math.isfinite(rf) else '–'
             dp, df = p['handover_duration_s'], f['handover_duration_s']
             shorter = f'{1 - dp / df:.0%}' if dp is not None and df else '–'
@@ -139,8 +139,8 @@ def plot_sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
             sel = sorted((r for r in rows if r['family'] == family and r['behaviour'] == b),
                          key=lambda r: r['delay_s'])
             d = [r['delay_s'] for r in sel]
-            react = [math.nan if r['reaction_s'] is None or math.isinf(r['reaction_s'])
-                     else r['reaction_s'] for r in sel]
+            react = [r['reaction_change_s'] for r in sel]
+            react = [math.nan if v is None or math.isinf(v) else v for v in react]
             dur = [math.nan if r['handover_duration_s'] is None else r['handover_duration_s']
                    for r in sel]
             axes[0, col].plot(d, react, **style[b])
@@ -172,7 +172,8 @@ def run_sweep(out: pathlib.Path, delays: Sequence[float] = DEFAULT_DELAYS, jobs:
         for k, row in enumerate(pool.map(_job, work), 1):
             rows.append(row)
             print(f'[{k}/{len(work)}] {row["family"]} delay {row["delay_s"]:g} s '
-                  f'{row["behaviour"]}: {row["outcome"]}, reaction {_fmt(row["reaction_s"])} s, '
+                  f'{row["behaviour"]}: {row["outcome"]}, '
+                  f'reaction {_fmt(row["reaction_change_s"])} s, '
                   f'duration {_fmt(row["handover_duration_s"])} s', file=sys.stderr, flush=True)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'sweep.csv', 'w', newline='') as fh:

@@ -40,13 +40,13 @@ def test_glance_scenario_turns_away_and_back(delay):
 
 def test_table_ratios_and_never():
     rows = [{'family': 'switch', 'delay_s': 0.5, 'behaviour': 'psm', 'outcome': 'right',
-             'reaction_s': 0.2, 'handover_duration_s': 2.0},
+             'reaction_change_s': 0.2, 'handover_duration_s': 2.0},
             {'family': 'switch', 'delay_s': 0.5, 'behaviour': 'fsm', 'outcome': 'right',
-             'reaction_s': 0.8, 'handover_duration_s': 4.0},
+             'reaction_change_s': 0.8, 'handover_duration_s': 4.0},
             {'family': 'glance', 'delay_s': 0.5, 'behaviour': 'psm', 'outcome': 'left',
-             'reaction_s': 0.2, 'handover_duration_s': None},
+             'reaction_change_s': 0.2, 'handover_duration_s': None},
             {'family': 'glance', 'delay_s': 0.5, 'behaviour': 'fsm', 'outcome': 'none',
-             'reaction_s': math.inf, 'handover_duration_s': None}]
+             'reaction_change_s': math.inf, 'handover_duration_s': None}]
     table = sweep.sweep_table(rows)
     assert '| switch | 0.5 | 0.20 / 0.80 | 4.0x | 2.00 / 4.00 | 50% | right / right |' in table
     assert '| glance | 0.5 | 0.20 / never | – | – / – | – | left / none |' in table
