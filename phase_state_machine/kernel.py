@@ -13,8 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from phase_state_machine.dynamics import (Model, coupling_entries, enslavement_term,
-                                          speed_factor)
+from phase_state_machine.dynamics import Model, enslavement_term, speed_factor
 from phase_state_machine.exceptions import NumericalError
 from phase_state_machine.params import PSMParams
 
@@ -23,6 +22,23 @@ __all__ = ['Kernel', 'DENSE_MAX']
 DENSE_MAX = 48
 MAX_SUBSTEPS = 100000
 _CONVERGED = 1e-10
+
+
+def _filter_towards(cur: np.ndarray, target: np.ndarray, c: float, tol: float) -> bool:
+    """Move ``cur += c (target − cur)`` in place; snap to the target within ``tol``.
+
+    Returns whether ``cur`` now equals the target (it does only after the snap: any other
+    difference is larger than ``tol``).
+    """
+    d = target - cur
+    d *= c
+    cur += d
+    np.subtract(target, cur, out=d)
+    np.abs(d, out=d)
+    if float(d.max()) <= tol:
+        cur[:] = target
+        return True
+    return False
 
 
 class Kernel:
@@ -67,9 +83,52 @@ class Kernel:
         self.eta_on = False
         self.ensl_on = False
         self._h = None
+        self._h_coupling = None
+        self._h_bias = None
+        self._plan()
         self._rebuild_coupling()
         self._rebuild_bias()
+        self._refresh_filtering()
         self._update_kappa()
+
+    def _plan(self) -> None:
+        """Precompute what the rebuilds need that does not depend on the inputs.
+
+        Coupling entry ``k`` (in the order of :func:`coupling_entries`: forward, backward, then
+        competitor entries) is ``(ρΔ_k h_k) (o_k + t_k)``, where ``t`` is ``(g_j − 1)/2`` of its
+        successor (clipped to [−1, 0] except for competitors), ``o_k`` is 1 for forward entries
+        and 0 otherwise, and ``h_k`` is 1/2 for gated entries and 1 otherwise: the same values
+        as :func:`coupling_entries` followed by the halving of gated entries, bit for bit
+        (scaling by 1/2 is exact). The dense matrices are summed with ``np.add.at`` in entry
+        order, as before; entries that are 0 change no sum.
+        """
+        m = self.model
+        n = self.n
+        src, dst = m.src, m.dst
+        e = src.size
+        rows = np.concatenate([dst, src, m.pj])
+        cols = np.concatenate([src, dst, m.pk])
+        gate = np.where(m.signs != 0, np.arange(e), -1)
+        edge = np.concatenate([gate, gate, np.full(m.pj.size, -1)])
+        gated = edge >= 0
+        self._c_n_clip = 2 * e
+        self._c_gather = np.concatenate([dst, dst, m.pk])
+        self._c_off = np.concatenate([np.ones(e), np.zeros(e + m.pj.size)])
+        rd = np.concatenate([m.rho_delta(dst, src), -m.rho_delta(src, dst),
+                             -m.rho_delta(m.pj, m.pk)])
+        self._c_rd = rd * np.where(gated, 0.5, 1.0)
+        self._c_rows, self._c_cols, self._c_gated = rows, cols, gated
+        self._c_sig = m.signs[np.maximum(edge, 0)].astype(float)
+        self._c_gidx = np.flatnonzero(gated)
+        self._c_gsig = self._c_sig[self._c_gidx]
+        self._empty_i = np.zeros(0, dtype=np.intp)
+        self._empty_f = np.zeros(0)
+        self._b_ib2 = self.inv_beta[src] ** 2
+        if self.dense:
+            self._rho0_flat = self.rho0.ravel()
+            self._c_flat = rows * n + cols
+            self._c_gflat = self._c_flat[self._c_gidx]
+            self._b_flat = dst * n + src  # transitions are distinct: one cell each
 
     # -- inputs ---------------------------------------------------------------------------------
     def set_greediness(self, g: np.ndarray) -> None:
@@ -111,30 +170,49 @@ class Kernel:
         self._rebuild_coupling()
         self._rebuild_bias()
         self.filtering = False
+        self._g_eq = self._b_eq = True
         self._update_kappa()
 
     # -- coefficient caches -----------------------------------------------------------------------
     def _refresh_filtering(self) -> None:
         """Mark filtering active while a filtered input differs from its target."""
-        self.filtering = self.tau > 0.0 and (not np.array_equal(self.g, self.g_target) or
-                                             not np.array_equal(self.b, self.b_target))
+        self._g_eq = bool(np.array_equal(self.g, self.g_target))
+        self._b_eq = bool(np.array_equal(self.b, self.b_target))
+        self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
 
     def _update_kappa(self) -> None:
-        """Update the stiffness bound (1/s) that sets the number of Euler sub-steps."""
-        gmax = max(float(np.max(np.abs(self.g_target))), float(np.max(np.abs(self.g))))
+        """Recompute every part of the stiffness bound from the arrays, then the bound."""
+        self._gt_abs = float(np.abs(self.g_target).max())
+        self._g_abs = float(np.abs(self.g).max())
+        self._g_tol = _CONVERGED * (1.0 + self._gt_abs)
         amax = 0.0
         if self.speed_e.size:
             amax = max(amax, float(self.speed_e.max()))
         amax = max(amax, float(self.speed_s.max()))
-        eta_max = 2.0 ** max(0.0, amax)
-        bmax = 0.0
+        self._eta_max = 2.0 ** max(0.0, amax)
         if self.b.size:
-            bmax = max(float(np.max(np.abs(self.b))), float(np.max(np.abs(self.b_target))))
-        kmax = float(np.max(np.abs(self.phase_gain))) if self.phase_gain.size else 0.0
-        avoid = 2.0 * self.alpha_max if (np.any(self.b < 0.0) or np.any(self.b_target < 0.0)) \
-            else 0.0
-        self.kappa = eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + \
-            2.0 * kmax + avoid
+            self._b_abs = float(np.abs(self.b).max())
+            self._bt_abs = float(np.abs(self.b_target).max())
+        else:
+            self._b_abs = self._bt_abs = 0.0
+        self._b_tol = _CONVERGED * (1.0 + self._bt_abs)
+        self._b_neg = bool((self.b < 0.0).any())
+        self._bt_neg = bool((self.b_target < 0.0).any())
+        self._kmax = float(np.abs(self.phase_gain).max()) if self.phase_gain.size else 0.0
+        self._kappa()
+
+    def _kappa(self) -> None:
+        """Set the stiffness bound (1/s) that sets the number of Euler sub-steps.
+
+        ``κ = η_max α_max max(1, (g_max + 1)/2) + B_max + 2 k_max (+ 2 α_max with a negative
+        bias)``, maxima over the filtered inputs and their targets (parts cached by
+        :meth:`_update_kappa` and :meth:`_filter`).
+        """
+        gmax = max(self._gt_abs, self._g_abs)
+        bmax = max(self._b_abs, self._bt_abs) if self.b.size else 0.0
+        avoid = 2.0 * self.alpha_max if (self._b_neg or self._bt_neg) else 0.0
+        self.kappa = self._eta_max * self.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax + \
+            2.0 * self._kmax + avoid
 
     def _rebuild_coupling(self) -> None:
         """Recompute the entries of ρΔ∘(T + G) for the current (filtered) greediness.
@@ -143,91 +221,130 @@ class Kernel:
         (``s = sign(x)``), i.e. it equals ``v/2 + (σ v/2) s_i s_j`` wherever it matters (on the
         planes ``x_i = 0`` or ``x_j = 0`` its contribution vanishes anyway). So the coupling is
         ``M_avg + D∘(s sᵀ)`` and its product with ``y`` is ``M_avg y + s∘(D (s∘y))``.
+        The values are those of :func:`coupling_entries` (same operations, same order).
         """
-        rows, cols, vals, edge = coupling_entries(self.model, self.g)
-        gated = edge >= 0
-        sig = self.model.signs[np.maximum(edge, 0)].astype(float)
-        vals = np.where(gated, 0.5 * vals, vals)
-        keep = vals != 0.0
-        self.rows, self.cols, self.vals = rows[keep], cols[keep], vals[keep]
-        dmask = gated & (vals != 0.0)
-        self.gated = bool(dmask.any())
-        self.drows, self.dcols = rows[dmask], cols[dmask]
-        self.dvals = sig[dmask] * vals[dmask]
+        vals = self.g[self._c_gather]
+        vals -= 1.0
+        vals *= 0.5
+        clipped = vals[:self._c_n_clip]
+        np.maximum(clipped, -1.0, out=clipped)
+        np.minimum(clipped, 0.0, out=clipped)
+        vals += self._c_off
+        vals *= self._c_rd
         if self.dense:
-            m = self.rho0.copy()
-            np.add.at(m, (self.rows, self.cols), self.vals)
-            self.M = m
+            n = self.n
+            vg = vals[self._c_gidx]
+            self.gated = bool(np.count_nonzero(vg))
+            m = self._rho0_flat.copy()
+            np.add.at(m, self._c_flat, vals)
+            self.M = m.reshape(n, n)
             if self.gated:
-                d = np.zeros((self.n, self.n))
-                np.add.at(d, (self.drows, self.dcols), self.dvals)
-                self.D = d
-        self._h = None
+                d = np.zeros(n * n)
+                np.add.at(d, self._c_gflat, self._c_gsig * vg)
+                self.D = d.reshape(n, n)
+        else:
+            rows, cols = self._c_rows, self._c_cols
+            keep = vals != 0.0
+            self.rows, self.cols, self.vals = rows[keep], cols[keep], vals[keep]
+            dmask = self._c_gated & keep
+            self.gated = bool(dmask.any())
+            self.drows, self.dcols = rows[dmask], cols[dmask]
+            self.dvals = self._c_sig[dmask] * vals[dmask]
+        self._h_coupling = None
 
     def _rebuild_bias(self) -> None:
         """Recompute the active bias entries: positive (push) and negative (avoid) ones."""
-        pos = np.flatnonzero(self.b > 0.0)
-        self.bias_on = pos.size > 0
-        src = self.model.src[pos]
-        self.bsrc = src
-        self.bdst = self.model.dst[pos]
-        self.bval = self.b[pos] * self.bias_sign[pos] * (self.inv_beta[src] ** 2)
+        b = self.b
+        self.bias_on = b.size > 0 and float(b.max()) > 0.0
         if self.dense:
-            bd = np.zeros((self.n, self.n))
-            np.add.at(bd, (self.bdst, self.bsrc), self.bval)
-            self.Bd = bd
-        neg = np.flatnonzero(self.b < 0.0)
-        self.avoid_on = neg.size > 0
-        self.nsrc = self.model.src[neg]
-        self.ndst = self.model.dst[neg]
-        self.nval = self.b[neg] * self.inv_beta[self.nsrc] ** 2
-        self.nscale = 2.0 * self.alpha[self.ndst] / -self.b[neg]
-        self._h = None
+            w = b * self.bias_sign
+            w *= self._b_ib2
+            w *= b > 0.0
+            w += 0.0  # as np.add.at onto zeros: no -0.0 entries
+            bd = np.zeros(self.n * self.n)
+            bd[self._b_flat] = w
+            self.Bd = bd.reshape(self.n, self.n)
+        else:
+            pos = np.flatnonzero(b > 0.0)
+            src = self.model.src[pos]
+            self.bsrc = src
+            self.bdst = self.model.dst[pos]
+            self.bval = b[pos] * self.bias_sign[pos] * (self.inv_beta[src] ** 2)
+        self.avoid_on = b.size > 0 and float(b.min()) < 0.0
+        if self.avoid_on:
+            neg = np.flatnonzero(b < 0.0)
+            self.nsrc = self.model.src[neg]
+            self.ndst = self.model.dst[neg]
+            self.nval = b[neg] * self.inv_beta[self.nsrc] ** 2
+            self.nscale = 2.0 * self.alpha[self.ndst] / -b[neg]
+        else:
+            self.nsrc = self.ndst = self._empty_i
+            self.nval = self.nscale = self._empty_f
+        self._h_bias = None
 
     def _scale(self, h: float) -> None:
-        """Cache the coefficients pre-multiplied by the sub-step ``h``."""
+        """Cache the per-state coefficients pre-multiplied by the sub-step ``h``."""
         self._h = h
         self.h_alpha = self.alpha * h
         self.h_a0 = self.a0 * h
         self.h_alpha2 = self.alpha2 * h
+
+    def _scale_coupling(self, h: float) -> None:
+        """Cache the coupling coefficients pre-multiplied by ``h`` (after a rebuild or new h)."""
+        self._h_coupling = h
         if self.dense:
             self.h_M = self.M * h
-            if self.bias_on:
-                self.h_Bd = self.Bd * h
         else:
             self.h_vals = self.vals * h
-            if self.bias_on:
-                self.h_bval = self.bval * h
-        if self.avoid_on:
-            self.h_nval = self.nval * h
         if self.gated:
             if self.dense:
                 self.h_D = self.D * h
             else:
                 self.h_dvals = self.dvals * h
 
+    def _scale_bias(self, h: float) -> None:
+        """Cache the bias coefficients pre-multiplied by ``h`` (after a rebuild or new h)."""
+        self._h_bias = h
+        if self.bias_on:
+            if self.dense:
+                self.h_Bd = self.Bd * h
+            else:
+                self.h_bval = self.bval * h
+        if self.avoid_on:
+            self.h_nval = self.nval * h
+
     def _filter(self, h: float) -> None:
-        """Advance the first-order low-pass of bias and greediness by ``h``."""
+        """Advance the first-order low-pass of bias and greediness by ``h``.
+
+        Each filtered input moves by ``c (target − value)`` and snaps to its target once within
+        ``1e-10 (1 + max|target|)``; only a moved input is rebuilt and re-measured for κ.
+        """
         c = 1.0 - math.exp(-h / self.tau)
         changed = False
-        for cur, tgt, rebuild in ((self.g, self.g_target, self._rebuild_coupling),
-                                  (self.b, self.b_target, self._rebuild_bias)):
-            if cur.size == 0 or np.array_equal(cur, tgt):
-                continue
-            cur += c * (tgt - cur)
-            if float(np.max(np.abs(tgt - cur))) <= _CONVERGED * (1.0 + float(np.max(np.abs(tgt)))):
-                cur[:] = tgt
-            rebuild()
+        if not self._g_eq:
+            self._g_eq = _filter_towards(self.g, self.g_target, c, self._g_tol)
+            self._rebuild_coupling()
+            self._g_abs = float(np.abs(self.g).max())
+            changed = True
+        if not self._b_eq:
+            self._b_eq = _filter_towards(self.b, self.b_target, c, self._b_tol)
+            self._rebuild_bias()
+            self._b_abs = float(np.abs(self.b).max())
+            self._b_neg = self.avoid_on
             changed = True
         if changed:
-            self._refresh_filtering()
-            self._update_kappa()
+            self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
+            self._kappa()
 
     # -- evaluation -----------------------------------------------------------------------------
     def increment(self, x: np.ndarray, h: float) -> np.ndarray:
         """Return ``h · ẋ(x)`` (deterministic drift over one sub-step)."""
         if self._h != h:
             self._scale(h)
+        if self._h_coupling != h:
+            self._scale_coupling(h)
+        if self._h_bias != h:
+            self._scale_bias(h)
         y = x * x if self.gamma2 else np.abs(x) ** self.gamma
         if self.dense:
             m = self.h_M.dot(y)

@@ -1,0 +1,145 @@
+"""The kernel's cached coefficients against the plain formulas they replace, bit for bit.
+
+The kernel rebuilds ``M``, ``D`` and the bias matrices from precomputed index and ρΔ arrays and
+tracks the filter state and the stiffness bound incrementally. Here every cache is compared,
+sub-step by sub-step while the low-pass filter runs, with the direct construction from
+:func:`coupling_entries` and ``np.add.at`` (the kernel's previous code).
+"""
+
+import numpy as np
+import pytest
+
+from phase_state_machine import Graph, Model, PSMParams
+from phase_state_machine.dynamics import coupling_entries
+from phase_state_machine.kernel import Kernel
+
+
+def random_graph(rng, n, p=0.35):
+    """Return a random graph with bidirectional pairs and siblings."""
+    names = [f'q{k}' for k in range(n)]
+    edges = [(names[i], names[j]) for i in range(n) for j in range(n)
+             if i != j and rng.random() < p]
+    return Graph(names, edges)
+
+
+def reference(k: Kernel) -> dict:
+    """Return the caches as the direct formulas build them from ``k.g`` and ``k.b``."""
+    m = k.model
+    n = k.n
+    rows, cols, vals, edge = coupling_entries(m, k.g)
+    gated = edge >= 0
+    sig = m.signs[np.maximum(edge, 0)].astype(float)
+    vals = np.where(gated, 0.5 * vals, vals)
+    keep = vals != 0.0
+    dmask = gated & keep
+    out = {'rows': rows[keep], 'cols': cols[keep], 'vals': vals[keep],
+           'gated': bool(dmask.any()), 'drows': rows[dmask], 'dcols': cols[dmask],
+           'dvals': sig[dmask] * vals[dmask]}
+    mm = k.rho0.copy() if k.dense else None
+    if k.dense:
+        np.add.at(mm, (out['rows'], out['cols']), out['vals'])
+        d = np.zeros((n, n))
+        np.add.at(d, (out['drows'], out['dcols']), out['dvals'])
+        out['M'], out['D'] = mm, d
+    pos = np.flatnonzero(k.b > 0.0)
+    src = m.src[pos]
+    out['bias_on'] = pos.size > 0
+    out['bsrc'], out['bdst'] = src, m.dst[pos]
+    out['bval'] = k.b[pos] * k.bias_sign[pos] * (k.inv_beta[src] ** 2)
+    bd = np.zeros((n, n))
+    np.add.at(bd, (out['bdst'], out['bsrc']), out['bval'])
+    out['Bd'] = bd
+    neg = np.flatnonzero(k.b < 0.0)
+    out['avoid_on'] = neg.size > 0
+    out['nsrc'], out['ndst'] = m.src[neg], m.dst[neg]
+    out['nval'] = k.b[neg] * k.inv_beta[m.src[neg]] ** 2
+    out['nscale'] = 2.0 * k.alpha[m.dst[neg]] / -k.b[neg]
+    gmax = max(float(np.max(np.abs(k.g_target))), float(np.max(np.abs(k.g))))
+    amax = max(0.0, float(k.speed_e.max()) if k.speed_e.size else 0.0, float(k.speed_s.max()))
+    bmax = (max(float(np.max(np.abs(k.b))), float(np.max(np.abs(k.b_target))))
+            if k.b.size else 0.0)
+    kmax = float(np.max(np.abs(k.phase_gain))) if k.phase_gain.size else 0.0
+    avoid = 2.0 * k.alpha_max if (np.any(k.b < 0.0) or np.any(k.b_target < 0.0)) else 0.0
+    out['kappa'] = (2.0 ** amax * k.alpha_max * max(1.0, 0.5 * (gmax + 1.0)) + bmax
+                    + 2.0 * kmax + avoid)
+    out['filtering'] = k.tau > 0.0 and (not np.array_equal(k.g, k.g_target)
+                                        or not np.array_equal(k.b, k.b_target))
+    return out
+
+
+def assert_caches_equal(k: Kernel) -> None:
+    """Assert that every cache of ``k`` equals the reference bit for bit."""
+    ref = reference(k)
+    assert k.gated == ref['gated']
+    assert k.bias_on == ref['bias_on']
+    assert k.avoid_on == ref['avoid_on']
+    assert k.kappa == ref['kappa']
+    assert k.filtering == ref['filtering']
+    if k.dense:
+        assert np.array_equal(k.M, ref['M'])
+        if k.gated:
+            assert np.array_equal(k.D, ref['D'])
+        if k.bias_on:
+            assert np.array_equal(k.Bd, ref['Bd'])
+    else:
+        for name in ('rows', 'cols', 'vals', 'bsrc', 'bdst', 'bval'):
+            assert np.array_equal(getattr(k, name), ref[name]), name
+        if k.gated:
+            for name in ('drows', 'dcols', 'dvals'):
+                assert np.array_equal(getattr(k, name), ref[name]), name
+    if k.avoid_on:
+        for name in ('nsrc', 'ndst', 'nval', 'nscale'):
+            assert np.array_equal(getattr(k, name), ref[name]), name
+
+
+@pytest.mark.parametrize('seed', range(8))
+@pytest.mark.parametrize('dense', [True, False])
+def test_caches_equal_direct_formulas_while_filtering(seed, dense):
+    """Random graphs and inputs of both signs: every filter sub-step leaves exact caches."""
+    rng = np.random.default_rng(seed)
+    g = random_graph(rng, int(rng.integers(2, 10)))
+    n = g.n
+    p = PSMParams(alpha=rng.uniform(2, 30, n), beta=rng.uniform(0.5, 2, n),
+                  nu=rng.uniform(0.5, 2, n), filter_time_constant=[0.0, 0.01, 0.05][seed % 3])
+    k = Kernel(Model.build(g, p), p, dense=dense)
+    assert_caches_equal(k)
+    x = np.abs(rng.normal(size=n)) * 0.3
+    x[0] = 1.0
+    for round_ in range(6):
+        greed = rng.uniform(-3, 9, n)
+        greed[rng.random(n) < 0.3] = 1.0  # some entries stay at their value
+        bias = rng.uniform(-1e-2, 3e-2, g.n_edges)
+        bias[rng.random(g.n_edges) < 0.3] = 0.0
+        if round_ % 2:
+            k.set_greediness(greed)
+        else:
+            k.set_bias(bias)
+        assert_caches_equal(k)
+        if round_ == 3:
+            k.set_speed(rng.uniform(-1, 1, g.n_edges), rng.uniform(-1, 1, n))
+            assert_caches_equal(k)
+        for _ in range(40):
+            if k.filtering:
+                k._filter(0.002)
+            assert_caches_equal(k)
+            x += k.increment(x, 0.002)
+    k.reset_filters()
+    assert_caches_equal(k)
+
+
+def test_filter_converges_and_stops():
+    """The filter snaps to its targets and then reports that it is no longer filtering."""
+    g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
+    p = PSMParams(alpha=4.0, filter_time_constant=0.05)
+    k = Kernel(Model.build(g, p), p)
+    k.set_greediness(np.array([1.0, 6.5, -1.0]))
+    k.set_bias(np.array([0.3, 0.0, 0.02]))
+    assert k.filtering
+    steps = 0
+    while k.filtering:
+        k._filter(0.002)
+        steps += 1
+        assert steps < 5000
+    assert np.array_equal(k.g, k.g_target) and np.array_equal(k.b, k.b_target)
+    assert_caches_equal(k)
+    assert 400 < steps < 1000  # ln(1e10) tau / h = 576 sub-steps, give or take the scale
