@@ -308,11 +308,10 @@ class HandoverPSM:
             self.psm.set_bias(self._bias_matrix)
             self.psm.set_greediness(greed)
         dt = min(float(dt), self.max_dt)
-        if dt > 0.0:
-            self.psm.step(dt)
         psm = self.psm
-        lam = psm.edge_activations
-        phi = psm.edge_phases
+        if dt > 0.0:
+            psm.step(dt)
+        lam, phi, st = psm.outputs()
         if self.exact_phase_velocity:
             dphi = psm.edge_phase_velocities
         elif dt > 0.0 and self._prev_phi is not None:
@@ -321,18 +320,26 @@ class HandoverPSM:
             dphi = np.zeros_like(phi)
         if dt > 0.0:
             self._prev_phi = phi
-        st = psm.state_activations
         n = len(self.states)
-        act = np.zeros((n, n))
-        act[self._succ, self._pred] = lam
-        act[self._diag, self._diag] = st
-        phases = np.zeros((n, n))
-        phases[self._succ, self._pred] = phi
-        vel = np.zeros((n, n))
-        vel[self._succ, self._pred] = dphi
-        i = int(np.argmax(st))
+        index = self.__dict__.get('_tick_index')
+        if index is None or index[0] is not self._succ:
+            # flat positions of [succ, pred] and of the diagonal in an n x n matrix
+            index = (self._succ, self._succ * n + self._pred, self._diag * (n + 1))
+            self._tick_index = index
+        _, cells, diag = index
+        act = np.zeros(n * n)
+        act[cells] = lam
+        act[diag] = st
+        act = act.reshape(n, n)
+        phases = np.zeros(n * n)
+        phases[cells] = phi
+        phases = phases.reshape(n, n)
+        vel = np.zeros(n * n)
+        vel[cells] = dphi
+        vel = vel.reshape(n, n)
+        i = int(st.argmax())
         if lam.size and float(lam.max()) > float(st[i]):
-            e = int(np.argmax(lam))
+            e = int(lam.argmax())
             dominant = ('transition', self.edge_names[e], float(lam[e]), float(phi[e]))
         else:
             dominant = ('state', self.states[i], float(st[i]), None)

@@ -19,7 +19,7 @@ from typing import Optional
 import numpy as np
 
 __all__ = ['edge_activations', 'state_activations', 'edge_phases', 'edge_phase_velocities',
-           'to_matrix', 'normalized', 'TINY']
+           'outputs', 'to_matrix', 'normalized', 'TINY']
 
 TINY = 1e-12
 
@@ -58,6 +58,37 @@ def edge_phases(x: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     ai = np.abs(x[src])
     aj = np.abs(x[dst])
     return aj / (ai + aj + TINY)
+
+
+def outputs(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
+            signs: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return ``(edge Λ, edge Φ, state Λ)`` in one pass over ``x``.
+
+    The same operations in the same order as :func:`edge_activations`, :func:`edge_phases` and
+    :func:`state_activations` (the same values, bit for bit), sharing ``|x|``, the norms and
+    the per-edge gathers. Pass ``signs`` None when no edge is signed.
+    """
+    ax = np.abs(x)
+    n2 = float(np.dot(x, x))
+    n1 = float(ax.sum())
+    ai = ax[src]
+    aj = ax[dst]
+    s = ai + aj
+    phi = aj / (s + TINY)
+    s *= s
+    s *= s
+    den = s + n1 ** 4 + TINY
+    lam = ai * aj
+    lam *= 16.0 * n2
+    lam /= den
+    np.maximum(lam, 0.0, out=lam)
+    np.minimum(lam, 1.0, out=lam)
+    if signs is not None:
+        prod = x[src] * x[dst] * signs
+        lam[prod < 0.0] = 0.0
+    rest = max(0.0, 1.0 - float(lam.sum()))
+    st = x * x * (rest / (n2 + TINY))
+    return lam, phi, st
 
 
 def edge_phase_velocities(x: np.ndarray, dx: np.ndarray, src: np.ndarray,

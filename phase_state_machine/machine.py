@@ -71,6 +71,7 @@ class PhaseStateMachine:
         self._dense = dense
         self._dt = params.dt
         self._model = Model.build(graph, params)
+        self._signs = self._model.signs if self._model.signs.any() else None
         self._kernel = Kernel(self._model, params, dense=dense)
         n, e = graph.n, graph.n_edges
         self._bias = np.zeros(e)
@@ -152,6 +153,7 @@ class PhaseStateMachine:
         self._pgain = carry(self._pgain, 0.0)
         self._graph = graph
         self._model = Model.build(graph, self._params)
+        self._signs = self._model.signs if self._model.signs.any() else None
         kernel = Kernel(self._model, self._params, dense=self._dense)
         kernel.rng = self._kernel.rng
         kernel.set_greediness(self._greed)
@@ -238,7 +240,8 @@ class PhaseStateMachine:
         if dt is None:
             dt = self._dt
         else:
-            dt = check_finite('dt', dt)
+            if type(dt) is not float or not math.isfinite(dt):
+                dt = check_finite('dt', dt)
             if dt <= 0.0:
                 raise InputError(f'dt must be > 0, got {dt}')
         if self._hybrid is not None:
@@ -349,6 +352,18 @@ class PhaseStateMachine:
             dphi = act.edge_phase_velocities(self._x, self.velocity, m.src, m.dst)
             self._cache['edges'] = (lam, phi, dphi)
         return lam, phi, dphi
+
+    def outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(edge Λ, edge Φ, state Λ)`` of the current state, computed in one pass.
+
+        New arrays, equal to :attr:`edge_activations`, :attr:`edge_phases` and
+        :attr:`state_activations` (cheaper than reading the three properties).
+        """
+        if self._hybrid is not None:
+            lam, phi, _ = self._hybrid.edge_outputs()
+            return lam, phi, self._hybrid.state_outputs()
+        m = self._model
+        return act.outputs(self._x, m.src, m.dst, self._signs)
 
     @property
     def edge_activations(self) -> np.ndarray:

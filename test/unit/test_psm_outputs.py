@@ -1,0 +1,60 @@
+"""The one-pass outputs (machine.outputs, HandoverPSM.tick) equal the per-property values."""
+
+import numpy as np
+import pytest
+
+from handover_node.cues import CueConfig
+from handover_node.psm_runner import HandoverPSM, default_handover_file, load_handover_config
+from phase_state_machine import Graph, PhaseStateMachine, PSMParams
+
+
+def random_graph(rng, n, p=0.35):
+    """Return a random graph with bidirectional pairs and siblings."""
+    names = [f'q{k}' for k in range(n)]
+    edges = [(names[i], names[j]) for i in range(n) for j in range(n)
+             if i != j and rng.random() < p]
+    return Graph(names, edges)
+
+
+@pytest.mark.parametrize('seed', range(6))
+@pytest.mark.parametrize('mode', ['continuous', 'hybrid'])
+def test_outputs_equal_properties(seed, mode):
+    """outputs() returns exactly edge_activations, edge_phases and state_activations."""
+    rng = np.random.default_rng(seed)
+    g = random_graph(rng, int(rng.integers(2, 9)))
+    alpha = rng.uniform(2, 20, g.n) if mode == 'continuous' else 10.0
+    psm = PhaseStateMachine(g, PSMParams(alpha=alpha, filter_time_constant=0.02), mode=mode)
+    for k in range(300):
+        if k % 60 == 0:
+            psm.set_greediness(rng.uniform(-2, 8, g.n))
+            psm.set_bias(dict(zip(g.edge_names, rng.uniform(0.0, 0.05, g.n_edges))))
+        psm.step(0.004)
+        lam, phi, st = psm.outputs()
+        assert np.array_equal(lam, psm.edge_activations)
+        assert np.array_equal(phi, psm.edge_phases)
+        assert np.array_equal(st, psm.state_activations)
+        lam[:] = -1.0  # new arrays: writing to them changes nothing inside
+        assert np.all(psm.edge_activations >= 0.0)
+
+
+@pytest.mark.parametrize('behaviour', ['psm', 'fsm'])
+def test_tick_matrices_equal_machine_matrices(behaviour):
+    """The tick's n x n activations and phases are the machine's, bit for bit."""
+    core = HandoverPSM(load_handover_config(default_handover_file()), CueConfig(),
+                       behaviour=behaviour)
+    q = (0.0, 0.0, 1.0, 0.0)
+    t = 0.0
+    for k in range(2500):
+        t = 0.004 * k
+        if k % 8 == 0:
+            out_left = (k // 40) % 2 == 1 and k > 500
+            core.update_pose('torso', (1.1, 0.0, 0.45), q, t)
+            core.update_pose('left_hand', (0.6 if out_left else 1.0, 0.2, 0.4), q, t)
+            core.update_pose('right_hand', (1.0, -0.2, 0.1), q, t)
+        out = core.tick(t, 0.004 if k else 0.0)
+        assert np.array_equal(out.activations, core.psm.activations)
+        assert np.array_equal(out.phases, core.psm.phases)
+        assert np.array_equal(out.edge_activations, core.psm.edge_activations)
+        assert np.array_equal(out.state_activations, core.psm.state_activations)
+        assert out.dominant == core.psm.dominant()
+    assert core.psm.t > 9.0
