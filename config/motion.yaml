@@ -60,6 +60,10 @@ motion:
     open: 0.04           # m per finger
     closed: 0.0
     rate: 0.1            # m/s per finger
+    # Release interlock: with an object between the fingers (held open > grasp_detect wider than
+    # commanded) the gripper opens only with a perceived hand within release_radius of the TCP.
+    release_radius: 0.10 # m (the TCP is 5 cm above the hand at the handover)
+    grasp_detect: 0.005  # m
   limits:
     position_margin: 0.05   # rad inside Franka's limits
     velocity_scale: 0.9

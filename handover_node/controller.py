@@ -123,6 +123,9 @@ class HandoverController:
         self._pending: dict[str, tuple[float, np.ndarray, bool]] = {}
         self._time = 0.0
         self._gripper = config.gripper.open
+        self._gripper_measured: float | None = None
+        self._object = False        # an object was detected between the fingers, not released
+        self.release_blocked = 0    # ticks the release interlock kept the gripper from opening
         self.rejected = 0
 
     # ------------------------------------------------------------------ inputs
@@ -167,6 +170,38 @@ class HandoverController:
                 raise ValueError(f'cues: expected finite readiness and extension_{side}, got '
                                  f'{ready!r}, {ext!r}')
             hand.offered = ready >= hc.follow_min_readiness and ext >= hc.follow_min_extension
+
+    def set_measured_gripper(self, opening: float | None) -> None:
+        """Set the measured finger opening (m per finger; None: unknown, interlock off)."""
+        if opening is None or not math.isfinite(opening):
+            self._gripper_measured = None
+        else:
+            self._gripper_measured = float(opening)
+
+    @property
+    def holding_object(self) -> bool:
+        """True from fingers held open wider than commanded (an object) until fully opened."""
+        return self._object
+
+    def _update_object(self) -> None:
+        m, gc = self._gripper_measured, self.config.gripper
+        if m is None:
+            self._object = False
+        elif m > self._gripper + gc.grasp_detect:
+            self._object = True
+        elif self._gripper >= gc.open - 1e-6:
+            self._object = False
+
+    def _release_allowed(self) -> bool:
+        """Return whether the gripper may open now (release interlock, see GripperConfig)."""
+        gc = self.config.gripper
+        if gc.release_radius <= 0.0 or not self._object:
+            return True
+        hands = [h.position for h in self._hands.values() if h.position is not None]
+        if not hands:
+            return False
+        tcp = self.kin.fk(self.filter.p)[0]
+        return min(float(np.linalg.norm(tcp - p)) for p in hands) <= gc.release_radius
 
     @property
     def offer_joints(self) -> dict[str, np.ndarray]:
@@ -301,7 +336,12 @@ class HandoverController:
         res = mix_unchecked(np.array(means), np.array(covs), wn, self._regularised,
                             self._min_var, np.array(vels), self.config.mixer.exponent)
         vel = res.velocity
-        self._rate_limit_gripper(float(wn @ np.array(grips)))
+        grip = float(wn @ np.array(grips))
+        self._update_object()
+        if grip > self._gripper and not self._release_allowed():
+            grip = self._gripper
+            self.release_blocked += 1
+        self._rate_limit_gripper(grip)
         q, dq, ddq = self.filter.step(res.mean, vel)
         return ControllerOutput(q, dq, ddq, self._gripper, res.mean, vel,
                                 dict(zip(names, wn.tolist())), False)

@@ -416,6 +416,7 @@ class HandoverControllerNode(Node):
         core.set_hand_positions(hands['left'], hands['right'])
         if self._cues is not None:
             core.set_cues(self._cues)
+        core.set_measured_gripper(self._finger)
         reason = self._stale_reason(now)
         t0, c0 = time.perf_counter(), time.thread_time()
         if reason:
@@ -459,6 +460,9 @@ class HandoverControllerNode(Node):
         values['graph.states'] = 0 if self.graph is None else len(self.graph[0])
         values['graph.error'] = self.graph_error
         values['held'] = held
+        if core is not None:
+            values['gripper.holding_object'] = core.holding_object
+            values['gripper.release_blocked_ticks'] = core.release_blocked
         values['active'] = not held
         values['hold_reason'] = self.hold_reason
         values['held.ticks'] = self.held_ticks

@@ -196,11 +196,19 @@ class HandConfig:
 
 @dataclasses.dataclass(frozen=True)
 class GripperConfig:
-    """Finger opening (m per finger) for open/closed and the rate limit (m/s)."""
+    """Finger opening (m per finger) for open/closed, the rate limit (m/s), the release interlock.
+
+    Release interlock: while the fingers are held open wider than commanded by more than
+    ``grasp_detect`` (m; something is between them), the gripper opens only with a perceived hand
+    within ``release_radius`` (m) of the TCP. A hand pulled back or swept away during the release
+    then leaves the object in the gripper instead of dropping it. ``release_radius`` 0 disables it.
+    """
 
     open: float = 0.04
     closed: float = 0.0
     rate: float = 0.1
+    release_radius: float = 0.1
+    grasp_detect: float = 0.005
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -208,6 +216,10 @@ class GripperConfig:
             if not (0.0 <= getattr(self, f) <= 0.04):
                 raise ValueError(f'gripper.{f} must be in [0, 0.04] m, got {getattr(self, f)}')
         _positive('gripper.rate', self.rate)
+        if not (0.0 <= self.release_radius <= 0.5):
+            raise ValueError(f'gripper.release_radius must be in [0, 0.5] m, got '
+                             f'{self.release_radius}')
+        _positive('gripper.grasp_detect', self.grasp_detect)
 
 
 @dataclasses.dataclass(frozen=True)
