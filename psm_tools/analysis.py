@@ -17,11 +17,13 @@ from handover_node.limits import FRANKA_A, FRANKA_J, FRANKA_V
 
 __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handover_time',
            'handover_duration', 'count_reversals', 'limit_ratios', 'min_position_margin',
-           'reaction_latency', 'travel_towards', 'path_length', 'jerk_integral', 'cue_changes',
-           'summarize']
+           'reaction_latency', 'divergence_latency', 'travel_towards', 'path_length',
+           'jerk_integral', 'cue_changes', 'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
+#: Distance (m) the end effector must have moved the new way beyond its counterfactual path.
+COUNTERFACTUAL_DISTANCE = 0.01
 
 
 @dataclass
@@ -207,6 +209,32 @@ def reaction_latency(log: RunLog, change: CueChange, horizon: float = 5.0,
         if log.t[i] - change.t > horizon:
             break
         if float(v[i] @ _direction(log, start, change)) > speed:
+            return float(log.t[i] - change.t)
+    return None
+
+
+def divergence_latency(log: RunLog, counterfactual: RunLog, change: CueChange,
+                       distance: float = COUNTERFACTUAL_DISTANCE,
+                       horizon: float = 5.0) -> Optional[float]:
+    """Return the time from `change` until the end effector went `distance` further the new way.
+
+    Further than it would have gone without the change: `counterfactual` is the same run with the
+    person's timeline cut just before the change (they hold still instead); both runs are
+    deterministic and identical until the person differs, so the difference of the two
+    end-effector paths is what the change caused. "The newly indicated
+    way" is as in :func:`reaction_latency` (sideways towards the new hand, or back, away from the
+    person). Unlike the velocity test it does not credit the end of a curved reach that happens
+    to bend that way anyway. None when it does not happen within `horizon` seconds.
+    """
+    start = int(np.searchsorted(log.t, change.t))
+    n = min(len(log.t), len(counterfactual.t))
+    if start >= n:
+        return None
+    direction = _direction(log, start, change)
+    for i in range(start, n):
+        if log.t[i] - change.t > horizon:
+            break
+        if float((log.ee[i] - counterfactual.ee[i]) @ direction) >= distance:
             return float(log.t[i] - change.t)
     return None
 

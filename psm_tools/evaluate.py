@@ -67,12 +67,15 @@ def change_of_mind_reaction(m: dict) -> Optional[float]:
 
     The first cue starts the negotiation; the second is where the behaviours differ: a reach is
     under way and has to be corrected. Later cues (a new offer after coming back) are new
-    negotiations; all of them are in the JSON. None when the person never changes their mind.
+    negotiations; all of them are in the JSON. The latency against the counterfactual run
+    (``latency_vs_counterfactual_s``: 1 cm further the new way than without the change) is used
+    when present, else the velocity test (``latency_s``). None when nobody changes their mind.
     """
-    lat = [r['latency_s'] for r in m['reactions']]
-    if len(lat) < 2:
+    if len(m['reactions']) < 2:
         return None
-    return math.inf if lat[1] is None else lat[1]
+    r = m['reactions'][1]
+    v = r['latency_vs_counterfactual_s'] if 'latency_vs_counterfactual_s' in r else r['latency_s']
+    return math.inf if v is None else v
 
 
 def _row(m: dict) -> dict:

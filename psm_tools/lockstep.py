@@ -25,12 +25,12 @@ from handover_node.controller import HandoverController
 from handover_node.cues import CUE_NAMES
 from handover_node.motion_config import MotionConfig
 from handover_node.psm_runner import HandoverPSM, load_handover_config, default_handover_file
-from psm_tools.analysis import RunLog, cue_changes, summarize
+from psm_tools.analysis import RunLog, cue_changes, divergence_latency, summarize
 from sim_bridge.bridge_core import BridgeConfig, VelocityFeedForward
 from sim_bridge.human import Scenario, perceive, person_poses, person_state
 from sim_bridge.physics import HandoverSim, SimConfig, steps_per_period
 
-__all__ = ['LockstepResult', 'intent', 'run_scenario']
+__all__ = ['LockstepResult', 'cut_before', 'intent', 'run_scenario']
 
 
 @dataclasses.dataclass
@@ -69,11 +69,22 @@ def intent(scenario: Scenario, t: float, max_distance: float = 1.6,
     return s.left, s.right, ready
 
 
+def cut_before(scenario: Scenario, t: float) -> Scenario:
+    """Return `scenario` with the keyframes from time `t` on removed: the person holds still.
+
+    The counterfactual of a change of mind whose cue registers at `t` (the keyframe that starts
+    its ramp lies before `t` and is kept, so the person stays where the change began).
+    """
+    frames = tuple(f for f in scenario.timeline if f.t < t)
+    return dataclasses.replace(scenario, name=f'{scenario.name}_cut_{t:g}', timeline=frames)
+
+
 def run_scenario(scenario: Scenario, behaviour: str = 'psm',
                  handover_file: Optional[str] = None,
                  motion_config: Optional[MotionConfig] = None,
                  hand_timeout: float = 0.5,
-                 progress: Optional[Callable[[float, float], None]] = None) -> LockstepResult:
+                 progress: Optional[Callable[[float, float], None]] = None,
+                 counterfactual: bool = True) -> LockstepResult:
     """Run `scenario` with the `behaviour` 'psm' or 'fsm' and return the log and metrics.
 
     Parameters
@@ -90,6 +101,11 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         A hand not perceived for this long (s) is dropped as a target (default offer pose).
     progress : callable(t, duration), optional
         Called about once per simulated second.
+    counterfactual : bool
+        Also run the scenario cut just before the first change of mind (the second cue change)
+        and add, to that reaction, ``latency_vs_counterfactual_s``: when the end effector has
+        gone 1 cm further the new way than without the change
+        (:func:`~psm_tools.analysis.divergence_latency`).
 
     """
     wall0 = time.perf_counter()
@@ -170,5 +186,11 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     metrics = summarize(log, dt, final_holder=holder)
     metrics.update(scenario=scenario.name, behaviour=behaviour, duration_s=scenario.duration,
                    expected_outcome=scenario.outcome)
+    if counterfactual and len(log.cue_changes) >= 2:
+        change = log.cue_changes[1]
+        cf = run_scenario(cut_before(scenario, change.t), behaviour, handover_file, mcfg,
+                          hand_timeout, counterfactual=False)
+        metrics['reactions'][1]['latency_vs_counterfactual_s'] = divergence_latency(
+            log, cf.log, change)
     return LockstepResult(scenario.name, behaviour, log, metrics, list(CUE_NAMES), arr['cues'],
                           arr['grip'], arr['qm'], holder, time.perf_counter() - wall0, dt)

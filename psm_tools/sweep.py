@@ -14,7 +14,7 @@ the same runner as ``psm-handover-eval``. Per run the table has: the reaction to
 mind (the metric of the evaluation table), the handover duration from the first offer, the
 outcome and the largest limit ratio. The figure plots both against the delay.
 
-    psm-handover-sweep --out results/sweep [--delays 0.3 0.6 0.9 1.2 1.5] [--jobs 2]
+    psm-handover-sweep --out results/sweep [--delays 0.3 0.5 0.7 0.9 1.1 1.3] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ __all__ = ['switch_scenario', 'glance_scenario', 'run_sweep', 'main']
 
 #: When the first offer is made: the left hand is half out (extension cue 0.5) at this time.
 FIRST_OFFER = 7.15
-DEFAULT_DELAYS = (0.3, 0.6, 0.9, 1.2, 1.5)
+DEFAULT_DELAYS = (0.3, 0.5, 0.7, 0.9, 1.1, 1.3)
 #: s: the shortest delay (the hands take 0.3 s to come out or to cross)
 MIN_DELAY = 0.3
 FAMILIES = ('switch', 'glance')

@@ -112,3 +112,23 @@ def test_handover_duration_from_the_first_offer():
     assert an.handover_duration(events[:2], changes) is None            # no transfer
     assert an.handover_duration(events, [an.CueChange(8.0, 'away')]) is None   # no offer
     assert an.handover_duration(events, [an.CueChange(12.0, 'left')]) is None  # offer after
+
+
+def test_divergence_latency_against_the_counterfactual():
+    t = np.arange(0.0, 3.0, 0.004)
+    ee = np.zeros((t.size, 3))
+    ee[:, 0] = 0.4 + 0.1 * t                      # both runs reach forward
+    hands = {'left': np.tile([1.0, -0.2, 0.4], (t.size, 1)),
+             'right': np.tile([1.0, 0.2, 0.4], (t.size, 1))}
+    cf = an.RunLog(t=t, q_cmd=np.zeros((t.size, 7)), ee=ee.copy(), hands=hands, edge_names=[],
+                   edge_act=np.zeros((t.size, 0)), edge_phase=np.zeros((t.size, 0)),
+                   state_names=[], state_act=np.zeros((t.size, 0)))
+    actual = an.RunLog(**{**cf.__dict__, 'ee': ee.copy()})
+    # after the away cue at 1.0 s the actual run falls behind the counterfactual: 5 cm/s
+    late = t > 1.2
+    actual.ee[late, 0] -= 0.05 * (t[late] - 1.2)
+    lat = an.divergence_latency(actual, cf, an.CueChange(1.0, 'away'))
+    assert lat == pytest.approx(0.2 + 0.01 / 0.05, abs=0.01)
+    # moving the other way (further towards the person) never counts
+    actual.ee[late, 0] = ee[late, 0] + 0.05 * (t[late] - 1.2)
+    assert an.divergence_latency(actual, cf, an.CueChange(1.0, 'away')) is None

@@ -38,9 +38,12 @@ def test_table_row_summarises_the_reactions(left_hand):
     assert row['ok'] == 'yes'
     assert row['reaction_offer_s'] == left_hand['reactions'][0]['latency_s']
     assert row['reaction_change_s'] is None  # nobody changed their mind
-    m = dict(left_hand, reactions=[{'latency_s': 0.3}, {'latency_s': None},
+    m = dict(left_hand, reactions=[{'latency_s': 0.3},
+                                   {'latency_s': 0.2, 'latency_vs_counterfactual_s': None},
                                    {'latency_s': 0.1}])
     assert evaluate.change_of_mind_reaction(m) == math.inf   # never reacted to the change
+    m['reactions'][1] = {'latency_s': 0.2}                   # no counterfactual: velocity test
+    assert evaluate.change_of_mind_reaction(m) == 0.2
     table = evaluate.suite_table([left_hand])
     assert table.splitlines()[0].startswith('| scenario | behaviour |')
     assert '| left_hand | psm | left | left | yes |' in table
@@ -54,3 +57,20 @@ def test_bad_scenario_exits_2_naming_the_field(tmp_path, capsys):
     err = capsys.readouterr().err
     assert 'duration' in err and 'bad.yaml' in err
     assert evaluate.main([str(tmp_path / 'missing.yaml'), '--quiet']) == 2
+
+
+def test_change_of_mind_is_measured_against_its_counterfactual():
+    """A switch: the run cut before the switch is the counterfactual; the PSM turns right."""
+    from psm_tools.lockstep import cut_before, run_scenario
+    from psm_tools.sweep import switch_scenario
+    from sim_bridge.human import scenario_from_dict
+    sc = scenario_from_dict(switch_scenario(0.3))
+    cut = cut_before(sc, 7.45)
+    assert [f.t for f in cut.timeline] == [f.t for f in sc.timeline if f.t < 7.45]
+    assert cut.duration == sc.duration and cut.seed == sc.seed
+    m = run_scenario(sc, 'psm').metrics
+    assert m['outcome'] == 'right'
+    change = m['reactions'][1]
+    assert change['cue'] == 'right'
+    assert 0.0 < change['latency_vs_counterfactual_s'] < 1.0
+    assert evaluate.change_of_mind_reaction(m) == change['latency_vs_counterfactual_s']
