@@ -54,7 +54,7 @@ motion:
     # An offer goal follows its hand only while that hand is offered (its extension cue and the
     # readiness cue at least these); otherwise it holds where the hand was last offered: a reach
     # being called off must not chase a hand pulled back or swept aside by a turning torso.
-    follow_min_extension: 0.5
+    follow_min_extension: 0.9
     follow_min_readiness: 0.99
   gripper:
     open: 0.04           # m per finger

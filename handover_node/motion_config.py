@@ -179,7 +179,7 @@ class HandConfig:
     min_move: float = 0.005
     min_interval: float = 0.02
     via_std: float = 1e-4
-    follow_min_extension: float = 0.5
+    follow_min_extension: float = 0.9
     follow_min_readiness: float = 0.99
 
     def __post_init__(self) -> None:

@@ -22,8 +22,6 @@ __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handove
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
-#: Distance (m) the end effector must have moved the new way beyond its counterfactual path.
-COUNTERFACTUAL_DISTANCE = 0.01
 
 
 @dataclass
@@ -214,27 +212,31 @@ def reaction_latency(log: RunLog, change: CueChange, horizon: float = 5.0,
 
 
 def divergence_latency(log: RunLog, counterfactual: RunLog, change: CueChange,
-                       distance: float = COUNTERFACTUAL_DISTANCE,
+                       speed: float = REACTION_SPEED, window: float = 0.02,
                        horizon: float = 5.0) -> Optional[float]:
-    """Return the time from `change` until the end effector went `distance` further the new way.
+    """Return the time from `change` until the end effector's motion turns the new way.
 
-    Further than it would have gone without the change: `counterfactual` is the same run with the
-    person's timeline cut just before the change (they hold still instead); both runs are
-    deterministic and identical until the person differs, so the difference of the two
-    end-effector paths is what the change caused. "The newly indicated
-    way" is as in :func:`reaction_latency` (sideways towards the new hand, or back, away from the
-    person). Unlike the velocity test it does not credit the end of a curved reach that happens
-    to bend that way anyway. None when it does not happen within `horizon` seconds.
+    Turns relative to the motion it would have had without the change: `counterfactual` is the
+    same run with the person's timeline cut just before the change (they hold still instead).
+    Both runs are deterministic and identical until the person differs, so the difference of the
+    two end-effector paths is what the change caused. The motion has turned once the velocity of
+    that difference (a backward difference over `window` s, so it never looks ahead) exceeds
+    `speed` (m/s) along "the new way" of :func:`reaction_latency` (sideways towards the new
+    hand, or back, away from the person). Unlike the plain velocity test it does not credit the
+    end of a curved reach that bends that way anyway. None if not within `horizon` seconds.
     """
     start = int(np.searchsorted(log.t, change.t))
     n = min(len(log.t), len(counterfactual.t))
-    if start >= n:
+    if start >= n or n < 2:
         return None
     direction = _direction(log, start, change)
-    for i in range(start, n):
+    dt = float(np.median(np.diff(log.t[:n])))
+    k = max(1, int(round(window / dt)))
+    diff = (log.ee[:n] - counterfactual.ee[:n]) @ direction
+    for i in range(max(start, k), n):
         if log.t[i] - change.t > horizon:
             break
-        if float((log.ee[i] - counterfactual.ee[i]) @ direction) >= distance:
+        if (diff[i] - diff[i - k]) / (log.t[i] - log.t[i - k]) >= speed:
             return float(log.t[i] - change.t)
     return None
 

@@ -68,8 +68,9 @@ def change_of_mind_reaction(m: dict) -> Optional[float]:
     The first cue starts the negotiation; the second is where the behaviours differ: a reach is
     under way and has to be corrected. Later cues (a new offer after coming back) are new
     negotiations; all of them are in the JSON. The latency against the counterfactual run
-    (``latency_vs_counterfactual_s``: 1 cm further the new way than without the change) is used
-    when present, else the velocity test (``latency_s``). None when nobody changes their mind.
+    (``latency_vs_counterfactual_s``: the motion turned the new way relative to the run without
+    the change) is used when present, else the plain velocity test (``latency_s``). None when
+    nobody changes their mind.
     """
     if len(m['reactions']) < 2:
         return None

@@ -103,8 +103,8 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         Called about once per simulated second.
     counterfactual : bool
         Also run the scenario cut just before the first change of mind (the second cue change)
-        and add, to that reaction, ``latency_vs_counterfactual_s``: when the end effector has
-        gone 1 cm further the new way than without the change
+        and add, to that reaction, ``latency_vs_counterfactual_s``: when the end effector's
+        motion turned the new way relative to the run without the change
         (:func:`~psm_tools.analysis.divergence_latency`).
 
     """

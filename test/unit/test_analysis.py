@@ -124,11 +124,13 @@ def test_divergence_latency_against_the_counterfactual():
                    edge_act=np.zeros((t.size, 0)), edge_phase=np.zeros((t.size, 0)),
                    state_names=[], state_act=np.zeros((t.size, 0)))
     actual = an.RunLog(**{**cf.__dict__, 'ee': ee.copy()})
-    # after the away cue at 1.0 s the actual run falls behind the counterfactual: 5 cm/s
+    # after the away cue at 1.0 s the actual run brakes from 1.2 s on (1 m/s^2 relative to the
+    # counterfactual): the relative velocity reaches 0.05 m/s at 1.25 s, seen through a 20 ms
+    # backward difference at about 1.26 s
     late = t > 1.2
-    actual.ee[late, 0] -= 0.05 * (t[late] - 1.2)
+    actual.ee[late, 0] -= 0.5 * (t[late] - 1.2) ** 2
     lat = an.divergence_latency(actual, cf, an.CueChange(1.0, 'away'))
-    assert lat == pytest.approx(0.2 + 0.01 / 0.05, abs=0.01)
+    assert lat == pytest.approx(0.26, abs=0.005)
     # moving the other way (further towards the person) never counts
-    actual.ee[late, 0] = ee[late, 0] + 0.05 * (t[late] - 1.2)
+    actual.ee[late, 0] = ee[late, 0] + 0.5 * (t[late] - 1.2) ** 2
     assert an.divergence_latency(actual, cf, an.CueChange(1.0, 'away')) is None
