@@ -4,6 +4,10 @@ It evaluates exactly the drift of :func:`phase_state_machine.dynamics.rhs` but c
 coefficient (pre-multiplied by the sub-step ``h``), skips what is inactive (bias, speed, filter,
 noise, enslavement, speed limit) and, for small graphs, folds ``ρ0 + ρΔ∘(T + G)`` and the bias
 into dense matrices (a dense mat-vec is cheaper than a scatter below ``DENSE_MAX`` states).
+For small dense graphs (``SCALAR_MAX_STATES``, ``SCALAR_MAX_ENTRIES``) the low-pass filter and
+the rebuilds it triggers run on Python floats: the same IEEE operations in the same order
+as the numpy code (so the same values, bit for bit) without numpy's per-call cost, which
+dominates for a handful of entries.
 """
 
 from __future__ import annotations
@@ -17,9 +21,11 @@ from phase_state_machine.dynamics import Model, enslavement_term, speed_factor
 from phase_state_machine.exceptions import NumericalError
 from phase_state_machine.params import PSMParams
 
-__all__ = ['Kernel', 'DENSE_MAX']
+__all__ = ['Kernel', 'DENSE_MAX', 'SCALAR_MAX_STATES', 'SCALAR_MAX_ENTRIES']
 
 DENSE_MAX = 48
+SCALAR_MAX_STATES = 12
+SCALAR_MAX_ENTRIES = 64
 MAX_SUBSTEPS = 100000
 _CONVERGED = 1e-10
 
@@ -41,11 +47,30 @@ def _filter_towards(cur: np.ndarray, target: np.ndarray, c: float, tol: float) -
     return False
 
 
+def _filter_list(cur: np.ndarray, target: np.ndarray, target_list: list, c: float,
+                 tol: float) -> tuple:
+    """:func:`_filter_towards` on Python floats; return ``(new list, equal, max |new|)``.
+
+    ``cur`` (an array) is updated in place as well.
+    """
+    new = [x + (t - x) * c for x, t in zip(cur.tolist(), target_list)]
+    if max(abs(t - x) for x, t in zip(new, target_list)) <= tol:
+        cur[:] = target
+        return target_list, True, max(abs(t) for t in target_list)
+    cur[:] = new
+    return new, False, max(abs(x) for x in new)
+
+
 class Kernel:
     """Cached coefficients and the sub-stepped Euler-Maruyama update of ``x`` (in place)."""
 
-    def __init__(self, model: Model, params: PSMParams, dense: Optional[bool] = None) -> None:
-        """Precompute the constant parts; inputs start neutral."""
+    def __init__(self, model: Model, params: PSMParams, dense: Optional[bool] = None,
+                 scalar: Optional[bool] = None) -> None:
+        """Precompute the constant parts; inputs start neutral.
+
+        ``dense`` forces the dense (True) or sparse (False) formulation, default by size;
+        ``scalar`` forces the Python-float filter and rebuilds on (dense only) or off.
+        """
         self.model = model
         n = model.n
         e = model.src.size
@@ -85,13 +110,13 @@ class Kernel:
         self._h = None
         self._h_coupling = None
         self._h_bias = None
-        self._plan()
+        self._plan(scalar)
         self._rebuild_coupling()
         self._rebuild_bias()
         self._refresh_filtering()
         self._update_kappa()
 
-    def _plan(self) -> None:
+    def _plan(self, scalar: Optional[bool] = None) -> None:
         """Precompute what the rebuilds need that does not depend on the inputs.
 
         Coupling entry ``k`` (in the order of :func:`coupling_entries`: forward, backward, then
@@ -129,6 +154,19 @@ class Kernel:
             self._c_flat = rows * n + cols
             self._c_gflat = self._c_flat[self._c_gidx]
             self._b_flat = dst * n + src  # transitions are distinct: one cell each
+        if scalar is None:
+            scalar = n <= SCALAR_MAX_STATES and rows.size <= SCALAR_MAX_ENTRIES
+        self.scalar = bool(scalar) and self.dense
+        if self.scalar:
+            # per entry: g index, clipped?, offset, ρΔ·h, flat cell, sign if gated else 0
+            self._s_entries = list(zip(
+                self._c_gather.tolist(), (np.arange(rows.size) < 2 * e).tolist(),
+                self._c_off.tolist(), self._c_rd.tolist(), self._c_flat.tolist(),
+                np.where(gated, self._c_sig, 0.0).tolist()))
+            self._s_rho0 = self._rho0_flat.tolist()
+            self._s_bflat = self._b_flat.tolist()
+            self._s_bsign = self.bias_sign.tolist()
+            self._s_ib2 = self._b_ib2.tolist()
 
     # -- inputs ---------------------------------------------------------------------------------
     def set_greediness(self, g: np.ndarray) -> None:
@@ -184,6 +222,8 @@ class Kernel:
         """Recompute every part of the stiffness bound from the arrays, then the bound."""
         self._gt_abs = float(np.abs(self.g_target).max())
         self._g_abs = float(np.abs(self.g).max())
+        self._gt_list = self.g_target.tolist()
+        self._bt_list = self.b_target.tolist()
         self._g_tol = _CONVERGED * (1.0 + self._gt_abs)
         amax = 0.0
         if self.speed_e.size:
@@ -223,6 +263,9 @@ class Kernel:
         ``M_avg + D∘(s sᵀ)`` and its product with ``y`` is ``M_avg y + s∘(D (s∘y))``.
         The values are those of :func:`coupling_entries` (same operations, same order).
         """
+        if self.scalar:
+            self._rebuild_coupling_scalar(self.g.tolist())
+            return
         vals = self.g[self._c_gather]
         vals -= 1.0
         vals *= 0.5
@@ -254,6 +297,9 @@ class Kernel:
 
     def _rebuild_bias(self) -> None:
         """Recompute the active bias entries: positive (push) and negative (avoid) ones."""
+        if self.scalar:
+            self._rebuild_bias_scalar(self.b.tolist())
+            return
         b = self.b
         self.bias_on = b.size > 0 and float(b.max()) > 0.0
         if self.dense:
@@ -270,8 +316,13 @@ class Kernel:
             self.bsrc = src
             self.bdst = self.model.dst[pos]
             self.bval = b[pos] * self.bias_sign[pos] * (self.inv_beta[src] ** 2)
-        self.avoid_on = b.size > 0 and float(b.min()) < 0.0
-        if self.avoid_on:
+        self._rebuild_avoid(b.size > 0 and float(b.min()) < 0.0)
+
+    def _rebuild_avoid(self, avoid_on: bool) -> None:
+        """Recompute the negative (avoid) bias entries; ``avoid_on``: any bias is negative."""
+        self.avoid_on = avoid_on
+        if avoid_on:
+            b = self.b
             neg = np.flatnonzero(b < 0.0)
             self.nsrc = self.model.src[neg]
             self.ndst = self.model.dst[neg]
@@ -281,6 +332,50 @@ class Kernel:
             self.nsrc = self.ndst = self._empty_i
             self.nval = self.nscale = self._empty_f
         self._h_bias = None
+
+    def _rebuild_coupling_scalar(self, g: list) -> None:
+        """:meth:`_rebuild_coupling` on Python floats (``g`` = ``self.g`` as a list).
+
+        One pass over the entries in entry order: each value is added to its cell of ``M``
+        (and, if gated, of ``D``) as it is computed, the order in which ``np.add.at`` sums.
+        """
+        m = self._s_rho0[:]
+        n = self.n
+        d = [0.0] * (n * n)
+        gated = False
+        for j, clipped, off, rd, cell, sig in self._s_entries:
+            t = (g[j] - 1.0) * 0.5
+            if clipped:
+                if t < -1.0:
+                    t = -1.0
+                elif t > 0.0:
+                    t = 0.0
+            v = (t + off) * rd
+            m[cell] += v
+            if sig:
+                d[cell] += sig * v
+                if v != 0.0:
+                    gated = True
+        self.M = np.array(m).reshape(n, n)
+        self.gated = gated
+        if gated:
+            self.D = np.array(d).reshape(n, n)
+        self._h_coupling = None
+
+    def _rebuild_bias_scalar(self, b: list) -> None:
+        """:meth:`_rebuild_bias` on Python floats (``b`` = ``self.b`` as a list)."""
+        n = self.n
+        bd = [0.0] * (n * n)
+        on = neg = False
+        for v, cell, coef_sign, ib2 in zip(b, self._s_bflat, self._s_bsign, self._s_ib2):
+            if v > 0.0:
+                bd[cell] = 0.0 + v * coef_sign * ib2
+                on = True
+            elif v < 0.0:
+                neg = True
+        self.bias_on = on
+        self.Bd = np.array(bd).reshape(n, n)
+        self._rebuild_avoid(neg)
 
     def _scale(self, h: float) -> None:
         """Cache the per-state coefficients pre-multiplied by the sub-step ``h``."""
@@ -320,6 +415,9 @@ class Kernel:
         ``1e-10 (1 + max|target|)``; only a moved input is rebuilt and re-measured for κ.
         """
         c = 1.0 - math.exp(-h / self.tau)
+        if self.scalar:
+            self._filter_scalar(c)
+            return
         changed = False
         if not self._g_eq:
             self._g_eq = _filter_towards(self.g, self.g_target, c, self._g_tol)
@@ -330,6 +428,24 @@ class Kernel:
             self._b_eq = _filter_towards(self.b, self.b_target, c, self._b_tol)
             self._rebuild_bias()
             self._b_abs = float(np.abs(self.b).max())
+            self._b_neg = self.avoid_on
+            changed = True
+        if changed:
+            self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
+            self._kappa()
+
+    def _filter_scalar(self, c: float) -> None:
+        """:meth:`_filter` on Python floats, for the scalar (small dense) kernel."""
+        changed = False
+        if not self._g_eq:
+            g, self._g_eq, self._g_abs = _filter_list(self.g, self.g_target, self._gt_list, c,
+                                                      self._g_tol)
+            self._rebuild_coupling_scalar(g)
+            changed = True
+        if not self._b_eq:
+            b, self._b_eq, self._b_abs = _filter_list(self.b, self.b_target, self._bt_list, c,
+                                                      self._b_tol)
+            self._rebuild_bias_scalar(b)
             self._b_neg = self.avoid_on
             changed = True
         if changed:

@@ -93,15 +93,16 @@ def assert_caches_equal(k: Kernel) -> None:
 
 
 @pytest.mark.parametrize('seed', range(8))
-@pytest.mark.parametrize('dense', [True, False])
-def test_caches_equal_direct_formulas_while_filtering(seed, dense):
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+def test_caches_equal_direct_formulas_while_filtering(seed, kind):
     """Random graphs and inputs of both signs: every filter sub-step leaves exact caches."""
     rng = np.random.default_rng(seed)
     g = random_graph(rng, int(rng.integers(2, 10)))
     n = g.n
     p = PSMParams(alpha=rng.uniform(2, 30, n), beta=rng.uniform(0.5, 2, n),
                   nu=rng.uniform(0.5, 2, n), filter_time_constant=[0.0, 0.01, 0.05][seed % 3])
-    k = Kernel(Model.build(g, p), p, dense=dense)
+    k = Kernel(Model.build(g, p), p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    assert k.scalar == (kind == 'scalar')
     assert_caches_equal(k)
     x = np.abs(rng.normal(size=n)) * 0.3
     x[0] = 1.0
@@ -127,11 +128,12 @@ def test_caches_equal_direct_formulas_while_filtering(seed, dense):
     assert_caches_equal(k)
 
 
-def test_filter_converges_and_stops():
+@pytest.mark.parametrize('scalar', [True, False])
+def test_filter_converges_and_stops(scalar):
     """The filter snaps to its targets and then reports that it is no longer filtering."""
     g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
     p = PSMParams(alpha=4.0, filter_time_constant=0.05)
-    k = Kernel(Model.build(g, p), p)
+    k = Kernel(Model.build(g, p), p, scalar=scalar)
     k.set_greediness(np.array([1.0, 6.5, -1.0]))
     k.set_bias(np.array([0.3, 0.0, 0.02]))
     assert k.filtering
