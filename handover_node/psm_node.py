@@ -13,8 +13,6 @@ import sys
 import time
 from typing import Dict, List, Optional
 
-import numpy as np
-
 from handover_node import conversions as conv
 from handover_node.cues import CUE_NAMES, CueConfig, REJECT_REASONS
 from handover_node.mapping import MappingError
@@ -137,12 +135,9 @@ class PSMNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         n = len(self.core.states)
-        self._msg_act = conv.make_matrix_msg(n)
-        self._msg_phase = conv.make_matrix_msg(n)
-        self._msg_named = conv.make_joint_state(self.core.edge_names + self.core.states)
-        self._msg_cues = conv.make_joint_state(CUE_NAMES)
         self._n_edges = len(self.core.edge_names)
-        self._named_buf = np.zeros((3, self._n_edges + n))
+        # the per-tick messages stay serialized: a tick writes numbers into them (same messages)
+        self._msgs = conv.TickMessages(self.core.states, self.core.transitions, CUE_NAMES)
         self.pub_act = self.create_publisher(Float64MultiArray, '/psm/activations', RELIABLE_QOS)
         self.pub_phase = self.create_publisher(Float64MultiArray, '/psm/phases', RELIABLE_QOS)
         self.pub_named = self.create_publisher(JointState, '/psm/named', RELIABLE_QOS)
@@ -234,32 +229,29 @@ class PSMNode(Node):
     def _on_tick(self) -> None:
         """Advance the core to the node clock's now and publish all outputs."""
         start = time.perf_counter()
-        stamp = self.get_clock().now()
-        now = stamp.nanoseconds * 1e-9
+        stamp_ns = self.get_clock().now().nanoseconds
+        now = stamp_ns * 1e-9
         dt = 0.0 if self._last_now is None else now - self._last_now
         self._last_now = now
         out = self.core.tick(now, max(dt, 0.0))
-        self.pub_act.publish(conv.set_matrix(self._msg_act, out.activations))
-        self.pub_phase.publish(conv.set_matrix(self._msg_phase, out.phases))
-        ne = self._n_edges
-        pos, vel, eff = self._named_buf
-        pos[:ne] = out.edge_phases
-        vel[:ne] = out.edge_phase_velocities
-        eff[:ne] = out.edge_activations
-        eff[ne:] = out.state_activations
-        stamp_msg = stamp.to_msg()
-        self.pub_named.publish(conv.set_joint_state(self._msg_named, stamp_msg, pos, vel, eff))
-        self.pub_cues.publish(conv.set_joint_state(self._msg_cues, stamp_msg, out.cues))
+        msgs = self._msgs
+        msgs.fill(out.edge_activations, out.edge_phases, out.edge_phase_velocities,
+                  out.state_activations, out.cues, stamp_ns)
+        self.pub_act.publish(msgs.act.payload())
+        self.pub_phase.publish(msgs.phase.payload())
+        self.pub_named.publish(msgs.named.payload())
+        self.pub_cues.publish(msgs.cues.payload())
         kind, name, act, phase = out.dominant
         text = f'{kind} {name} activation={act:.3f}'
         if phase is not None:
             text += f' phase={phase:.3f}'
-        self.pub_state.publish(String(data=text))
+        self.pub_state.publish(msgs.state.payload(text))
         self.ticks += 1
         self._diag_ticks += 1
         elapsed = time.perf_counter() - start
         self._tick_sum += elapsed
-        self._tick_max = max(self._tick_max, elapsed)
+        if elapsed > self._tick_max:
+            self._tick_max = elapsed
         if elapsed > self.period:
             self.overruns += 1
 

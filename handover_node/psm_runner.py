@@ -134,16 +134,18 @@ def load_handover_config(path: str | pathlib.Path) -> HandoverConfig:
 
 @dataclasses.dataclass(frozen=True)
 class PSMOutputs:
-    """One tick's snapshot (arrays are copies; edge arrays in graph edge order)."""
+    """One tick's snapshot (arrays are copies; edge arrays in graph edge order).
+
+    The n x n matrices :attr:`activations`, :attr:`phases` and :attr:`phase_velocities`
+    (``[j, i]`` = transition ``i -> j``, the diagonal = states) are built from the edge arrays
+    on first access (``cells``: the flat positions ``j * n + i`` of the edges).
+    """
 
     t: float
     now: float
     cues: np.ndarray
     bias: np.ndarray
     greediness: np.ndarray
-    activations: np.ndarray
-    phases: np.ndarray
-    phase_velocities: np.ndarray
     edge_activations: np.ndarray
     edge_phases: np.ndarray
     edge_phase_velocities: np.ndarray
@@ -151,6 +153,36 @@ class PSMOutputs:
     dominant: Tuple[str, str, float, Optional[float]]
     handovers: int
     last_handover: Optional[str]
+    cells: np.ndarray = dataclasses.field(repr=False, compare=False)
+
+    def _matrix(self, key: str, edge_values: np.ndarray,
+                diagonal: Optional[np.ndarray] = None) -> np.ndarray:
+        """Return the n x n matrix of per-edge values (and a diagonal), built once."""
+        m = self.__dict__.get(key)  # a cache beside the frozen fields
+        if m is None:
+            n = self.state_activations.size
+            m = np.zeros(n * n)
+            m[self.cells] = edge_values
+            if diagonal is not None:
+                m[::n + 1] = diagonal
+            m = m.reshape(n, n)
+            self.__dict__[key] = m
+        return m
+
+    @property
+    def activations(self) -> np.ndarray:
+        """Λ, shape (n, n): transitions off the diagonal, states on it."""
+        return self._matrix('_activations', self.edge_activations, self.state_activations)
+
+    @property
+    def phases(self) -> np.ndarray:
+        """Φ, shape (n, n) (0 off the edges)."""
+        return self._matrix('_phases', self.edge_phases)
+
+    @property
+    def phase_velocities(self) -> np.ndarray:
+        """dΦ/dt, shape (n, n) (0 off the edges)."""
+        return self._matrix('_phase_velocities', self.edge_phase_velocities)
 
 
 class HandoverPSM:
@@ -320,23 +352,11 @@ class HandoverPSM:
             dphi = np.zeros_like(phi)
         if dt > 0.0:
             self._prev_phi = phi
-        n = len(self.states)
-        index = self.__dict__.get('_tick_index')
-        if index is None or index[0] is not self._succ:
-            # flat positions of [succ, pred] and of the diagonal in an n x n matrix
-            index = (self._succ, self._succ * n + self._pred, self._diag * (n + 1))
-            self._tick_index = index
-        _, cells, diag = index
-        act = np.zeros(n * n)
-        act[cells] = lam
-        act[diag] = st
-        act = act.reshape(n, n)
-        phases = np.zeros(n * n)
-        phases[cells] = phi
-        phases = phases.reshape(n, n)
-        vel = np.zeros(n * n)
-        vel[cells] = dphi
-        vel = vel.reshape(n, n)
+        cells = self.__dict__.get('_tick_cells')
+        if cells is None or cells[0] is not self._succ:
+            # flat positions j * n + i of the edges [succ, pred] in an n x n matrix
+            cells = (self._succ, self._succ * len(self.states) + self._pred)
+            self._tick_cells = cells
         i = int(st.argmax())
         if lam.size and float(lam.max()) > float(st[i]):
             e = int(lam.argmax())
@@ -347,10 +367,9 @@ class HandoverPSM:
         return PSMOutputs(
             t=float(psm.t), now=float(now),
             cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias.copy(),
-            greediness=greed.copy(),
-            activations=act, phases=phases, phase_velocities=vel, edge_activations=lam,
-            edge_phases=phi, edge_phase_velocities=dphi, state_activations=st,
-            dominant=dominant, handovers=self.handovers, last_handover=self.last_handover)
+            greediness=greed.copy(), edge_activations=lam, edge_phases=phi,
+            edge_phase_velocities=dphi, state_activations=st, dominant=dominant,
+            handovers=self.handovers, last_handover=self.last_handover, cells=cells[1])
 
     def _count(self, dominant: Sequence[Any]) -> None:
         """Count a handover once per run of a dominant release transition past count_phase."""
