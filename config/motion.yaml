@@ -56,6 +56,7 @@ motion:
     # being called off must not chase a hand pulled back or swept aside by a turning torso.
     follow_min_extension: 0.9
     follow_min_readiness: 0.99
+    max_speed: 0.3       # m/s, the offer goal moves towards the perceived hand at most this fast
   gripper:
     open: 0.04           # m per finger
     closed: 0.0

@@ -233,7 +233,17 @@ class HandoverController:
                 continue  # hold the goal where the hand was last offered (or the default)
             if self._time - hand.last_time < hc.min_interval:
                 continue
-            target = hand.position + np.array([0.0, 0.0, hc.tcp_offset])
+            goal = hand.position
+            if hand.solved_at is not None and hc.max_speed > 0.0:
+                # the goal moves towards the hand at most max_speed (see HandConfig)
+                delta = goal - hand.solved_at
+                dist = float(np.linalg.norm(delta))
+                # (time since the last solve, at most 0.1 s: a goal held for a while must not
+                # jump when the hand is offered again)
+                step = hc.max_speed * min(self._time - hand.last_time, 0.1)
+                if dist > step:
+                    goal = hand.solved_at + delta * (step / dist)
+            target = goal + np.array([0.0, 0.0, hc.tcp_offset])
             # Continue an unsettled solve from where it stopped; otherwise seed from the default
             # offer pose: chaining seeds through far (unreachable) hand positions drifted into
             # another IK branch, a joint-space detour of ~1 rad through the reach.
@@ -241,7 +251,7 @@ class HandoverController:
             seed = hand.q if continuing else hand.default_q
             # a bounded number of iterations per tick: an unsettled solve continues next time
             res = self.kin.solve(target, DOWN, q_seed=seed, max_iter=30)
-            hand.solved_at, hand.last_time = hand.position.copy(), self._time
+            hand.solved_at, hand.last_time = goal.copy(), self._time
             hand.settled = res.status is not IKStatus.FAILED
             hand.status = res.status.value
             self._apply_hand(hand, res.q, conditioned=True)

@@ -172,7 +172,10 @@ class HandConfig:
     only while the person offers that hand (its extension cue and the readiness cue at least
     these); otherwise it holds where the hand was last offered, so a reach being called off
     never chases a hand that is being pulled back or swept aside by a turning torso. 0 follows
-    the hand always.
+    the hand always. ``max_speed`` (m/s): the goal moves towards the perceived hand at most this
+    fast (0: jumps), so a hand swept aside by a turning torso in the moment before the readiness
+    cue drops, or a perception glitch, moves the goal by centimetres, while a person adjusting
+    their hand is followed.
     """
 
     tcp_offset: float = 0.05
@@ -181,6 +184,7 @@ class HandConfig:
     via_std: float = 1e-4
     follow_min_extension: float = 0.9
     follow_min_readiness: float = 0.99
+    max_speed: float = 0.3
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -189,6 +193,8 @@ class HandConfig:
         if not (self.min_move >= 0 and self.min_interval >= 0):
             raise ValueError('hand.min_move and hand.min_interval must be >= 0')
         _positive('hand.via_std', self.via_std)
+        if not (0.0 <= self.max_speed <= 10.0):
+            raise ValueError(f'hand.max_speed must be in [0, 10] m/s, got {self.max_speed}')
         for f in ('follow_min_extension', 'follow_min_readiness'):
             if not (0.0 <= getattr(self, f) <= 1.0):
                 raise ValueError(f'hand.{f} must be in [0, 1], got {getattr(self, f)}')
