@@ -61,33 +61,39 @@ def edge_phases(x: np.ndarray, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
 
 
 def outputs(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
-            signs: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            signs: Optional[np.ndarray] = None,
+            ends: Optional[np.ndarray] = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return ``(edge Λ, edge Φ, state Λ)`` in one pass over ``x``.
 
     The same operations in the same order as :func:`edge_activations`, :func:`edge_phases` and
-    :func:`state_activations` (the same values, bit for bit), sharing ``|x|``, the norms and
-    the per-edge gathers. Pass ``signs`` None when no edge is signed.
+    :func:`state_activations` (the same values, bit for bit), sharing the norms and the
+    per-edge gathers; the clip of Λ at 0 is left out (Λ is never negative). Pass ``signs``
+    None when no edge is signed; ``ends`` is ``concatenate([src, dst])`` if precomputed.
     """
-    ax = np.abs(x)
+    e = src.size
+    xe = x[np.concatenate([src, dst]) if ends is None else ends]
+    ae = np.abs(xe)
+    ai = ae[:e]
+    aj = ae[e:]
     n2 = float(np.dot(x, x))
-    n1 = float(ax.sum())
-    ai = ax[src]
-    aj = ax[dst]
+    n1 = float(np.abs(x).sum())
     s = ai + aj
     phi = aj / (s + TINY)
     s *= s
     s *= s
-    den = s + n1 ** 4 + TINY
+    s += n1 ** 4
+    s += TINY
     lam = ai * aj
     lam *= 16.0 * n2
-    lam /= den
-    np.maximum(lam, 0.0, out=lam)
+    lam /= s
     np.minimum(lam, 1.0, out=lam)
     if signs is not None:
-        prod = x[src] * x[dst] * signs
+        prod = xe[:e] * xe[e:]
+        prod *= signs
         lam[prod < 0.0] = 0.0
     rest = max(0.0, 1.0 - float(lam.sum()))
-    st = x * x * (rest / (n2 + TINY))
+    st = x * x
+    st *= rest / (n2 + TINY)
     return lam, phi, st
 
 

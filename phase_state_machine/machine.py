@@ -72,6 +72,7 @@ class PhaseStateMachine:
         self._dt = params.dt
         self._model = Model.build(graph, params)
         self._signs = self._model.signs if self._model.signs.any() else None
+        self._ends = np.concatenate([self._model.src, self._model.dst])
         self._kernel = Kernel(self._model, params, dense=dense)
         n, e = graph.n, graph.n_edges
         self._bias = np.zeros(e)
@@ -154,6 +155,7 @@ class PhaseStateMachine:
         self._graph = graph
         self._model = Model.build(graph, self._params)
         self._signs = self._model.signs if self._model.signs.any() else None
+        self._ends = np.concatenate([self._model.src, self._model.dst])
         kernel = Kernel(self._model, self._params, dense=self._dense)
         kernel.rng = self._kernel.rng
         kernel.set_greediness(self._greed)
@@ -363,7 +365,7 @@ class PhaseStateMachine:
             lam, phi, _ = self._hybrid.edge_outputs()
             return lam, phi, self._hybrid.state_outputs()
         m = self._model
-        return act.outputs(self._x, m.src, m.dst, self._signs)
+        return act.outputs(self._x, m.src, m.dst, self._signs, self._ends)
 
     @property
     def edge_activations(self) -> np.ndarray:
