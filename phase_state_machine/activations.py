@@ -22,6 +22,10 @@ __all__ = ['edge_activations', 'state_activations', 'edge_phases', 'edge_phase_v
            'outputs', 'to_matrix', 'normalized', 'TINY']
 
 TINY = 1e-12
+# 0-d arrays of the same doubles: cheaper operands for numpy than Python floats (same results)
+_TINY0 = np.array(TINY)
+_ZERO0 = np.array(0.0)
+_ONE0 = np.array(1.0)
 
 
 def edge_activations(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
@@ -75,23 +79,23 @@ def outputs(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
     ae = np.abs(xe)
     ai = ae[:e]
     aj = ae[e:]
-    n2 = float(np.dot(x, x))
-    n1 = float(np.abs(x).sum())
+    n2 = float(x.dot(x))
+    n1 = float(np.add.reduce(np.abs(x)))
     s = ai + aj
-    phi = aj / (s + TINY)
+    phi = aj / (s + _TINY0)
     s *= s
     s *= s
     s += n1 ** 4
-    s += TINY
+    s += _TINY0
     lam = ai * aj
     lam *= 16.0 * n2
     lam /= s
-    np.minimum(lam, 1.0, out=lam)
+    np.minimum(lam, _ONE0, out=lam)
     if signs is not None:
         prod = xe[:e] * xe[e:]
         prod *= signs
-        lam[prod < 0.0] = 0.0
-    rest = max(0.0, 1.0 - float(lam.sum()))
+        lam[prod < _ZERO0] = _ZERO0
+    rest = max(0.0, 1.0 - float(np.add.reduce(lam)))
     st = x * x
     st *= rest / (n2 + TINY)
     return lam, phi, st

@@ -71,7 +71,8 @@ class PhaseStateMachine:
         self._dense = dense
         self._dt = params.dt
         self._model = Model.build(graph, params)
-        self._signs = self._model.signs if self._model.signs.any() else None
+        self._signs = (self._model.signs.astype(float) if self._model.signs.any()
+                       else None)
         self._ends = np.concatenate([self._model.src, self._model.dst])
         self._kernel = Kernel(self._model, params, dense=dense)
         n, e = graph.n, graph.n_edges
@@ -154,7 +155,8 @@ class PhaseStateMachine:
         self._pgain = carry(self._pgain, 0.0)
         self._graph = graph
         self._model = Model.build(graph, self._params)
-        self._signs = self._model.signs if self._model.signs.any() else None
+        self._signs = (self._model.signs.astype(float) if self._model.signs.any()
+                       else None)
         self._ends = np.concatenate([self._model.src, self._model.dst])
         kernel = Kernel(self._model, self._params, dense=self._dense)
         kernel.rng = self._kernel.rng
