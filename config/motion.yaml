@@ -51,12 +51,13 @@ motion:
     min_move: 0.005      # m, re-IK only when the hand moved more than this
     min_interval: 0.02   # s, at most one re-IK per this time
     via_std: 1.0e-4      # rad, std of the offer conditioning at phase 1
-    # An offer goal follows its hand only while that hand is offered (its extension cue and the
-    # readiness cue at least these); otherwise it holds where the hand was last offered: a reach
-    # being called off must not chase a hand pulled back or swept aside by a turning torso.
+    # An offer goal follows its hand only while that hand is offered (its extension cue at least
+    # follow_min_extension, readiness at most follow_readiness_drop below its highest value since
+    # the hand came out); otherwise it holds where the hand was last offered: a reach being
+    # called off must not chase a hand pulled back or swept aside by a turning torso.
     follow_min_extension: 0.9
-    follow_min_readiness: 0.99
-    max_speed: 0.3       # m/s, the offer goal moves towards the perceived hand at most this fast
+    follow_readiness_drop: 0.02
+    max_speed: 0.15      # m/s, the offer goal moves towards the perceived hand at most this fast
   gripper:
     open: 0.04           # m per finger
     closed: 0.0

@@ -66,6 +66,7 @@ class _Hand:
     status: str = 'default'
     settled: bool = True
     offered: bool = True                    # the person offers this hand (cues), or no cues yet
+    ready_peak: float = 0.0                 # highest readiness since the hand came out
 
 
 class HandoverController:
@@ -157,8 +158,9 @@ class HandoverController:
         """Take psm_node's cues: which hands the person offers (``hand.follow_min_*``).
 
         Uses ``readiness`` and ``extension_left`` / ``extension_right`` (in [0, 1]); a hand
-        not offered keeps its last offer goal instead of following the perceived hand. Missing
-        names leave that side as it was; a non-finite value raises ValueError.
+        not offered (see HandConfig) keeps its last offer goal instead of following the
+        perceived hand. Missing names leave that side as it was; a non-finite value raises
+        ValueError.
         """
         hc = self.config.hand
         ready = cues.get('readiness')
@@ -169,7 +171,11 @@ class HandoverController:
             if not (math.isfinite(ext) and math.isfinite(ready)):
                 raise ValueError(f'cues: expected finite readiness and extension_{side}, got '
                                  f'{ready!r}, {ext!r}')
-            hand.offered = ready >= hc.follow_min_readiness and ext >= hc.follow_min_extension
+            if ext >= hc.follow_min_extension:
+                hand.ready_peak = max(hand.ready_peak, ready)
+                hand.offered = ready >= hand.ready_peak - hc.follow_readiness_drop
+            else:
+                hand.ready_peak, hand.offered = 0.0, False
 
     def set_measured_gripper(self, opening: float | None) -> None:
         """Set the measured finger opening (m per finger; None: unknown, interlock off)."""

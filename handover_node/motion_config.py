@@ -168,11 +168,14 @@ class MixerConfig:
 class HandConfig:
     """Handover location: TCP offset above the hand, re-IK thresholds, conditioning spread.
 
-    ``follow_min_extension``, ``follow_min_readiness``: an offer goal follows its perceived hand
-    only while the person offers that hand (its extension cue and the readiness cue at least
-    these); otherwise it holds where the hand was last offered, so a reach being called off
-    never chases a hand that is being pulled back or swept aside by a turning torso. 0 follows
-    the hand always. ``max_speed`` (m/s): the goal moves towards the perceived hand at most this
+    ``follow_min_extension``, ``follow_readiness_drop``: an offer goal follows its perceived hand
+    only while the person offers that hand: its extension cue at least ``follow_min_extension``
+    and the readiness cue no more than ``follow_readiness_drop`` below its highest value since
+    the hand came out (a person standing far or at an angle is followed; one starting to turn
+    away is not). Otherwise the goal holds where the hand was last offered, so a reach being
+    called off never chases a hand that is being pulled back or swept aside by a turning torso.
+    ``follow_min_extension`` 0 and ``follow_readiness_drop`` 1 follow the hand always.
+    ``max_speed`` (m/s): the goal moves towards the perceived hand at most this
     fast (0: jumps), so a hand swept aside by a turning torso in the moment before the readiness
     cue drops, or a perception glitch, moves the goal by centimetres, while a person adjusting
     their hand is followed.
@@ -183,8 +186,8 @@ class HandConfig:
     min_interval: float = 0.02
     via_std: float = 1e-4
     follow_min_extension: float = 0.9
-    follow_min_readiness: float = 0.99
-    max_speed: float = 0.3
+    follow_readiness_drop: float = 0.02
+    max_speed: float = 0.15
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -195,7 +198,7 @@ class HandConfig:
         _positive('hand.via_std', self.via_std)
         if not (0.0 <= self.max_speed <= 10.0):
             raise ValueError(f'hand.max_speed must be in [0, 10] m/s, got {self.max_speed}')
-        for f in ('follow_min_extension', 'follow_min_readiness'):
+        for f in ('follow_min_extension', 'follow_readiness_drop'):
             if not (0.0 <= getattr(self, f) <= 1.0):
                 raise ValueError(f'hand.{f} must be in [0, 1], got {getattr(self, f)}')
 

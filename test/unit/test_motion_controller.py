@@ -230,16 +230,18 @@ def test_offer_goal_holds_while_the_hand_is_not_offered(config, library):
     q_offered = ticks(60, offered, {'readiness': 1.0, 'extension_left': 1.0,
                                     'extension_right': 0.0})
     assert c.hand_status['left'] == 'converged'
-    for cues in ({'readiness': 1.0, 'extension_left': 0.2, 'extension_right': 0.0},
-                 {'readiness': 0.5, 'extension_left': 1.0, 'extension_right': 0.0}):
+    # turning away (readiness falls below its peak), then the hand pulled back: the goal holds
+    for cues in ({'readiness': 0.5, 'extension_left': 1.0, 'extension_right': 0.0},
+                 {'readiness': 1.0, 'extension_left': 0.2, 'extension_right': 0.0}):
         q_held = ticks(60, moved, cues)
         np.testing.assert_array_equal(q_held, q_offered)
-    # offered again: the goal follows the hand to its new place, at most hand.max_speed
-    q_step = ticks(25, moved, {'readiness': 1.0, 'extension_left': 1.0, 'extension_right': 0.0})
+    # offered again by a person standing far or at an angle (readiness steady at 0.8): the goal
+    # follows the hand to its new place, at most hand.max_speed
+    q_step = ticks(25, moved, {'readiness': 0.8, 'extension_left': 1.0, 'extension_right': 0.0})
     moved_by = np.linalg.norm(c.kin.fk(q_step)[0] - c.kin.fk(q_offered)[0])
     # (the first solve after the hold may cover up to 0.1 s of motion)
     assert 0.005 < moved_by <= config.hand.max_speed * (25 / 250 + 0.1) + 0.005
-    q_follow = ticks(500, moved, {'readiness': 1.0, 'extension_left': 1.0,
+    q_follow = ticks(800, moved, {'readiness': 0.8, 'extension_left': 1.0,
                                   'extension_right': 0.0})
     assert np.max(np.abs(q_follow - q_offered)) > 0.1
     tcp = c.kin.fk(q_follow)[0]
