@@ -57,7 +57,7 @@ motion:
     # called off must not chase a hand pulled back or swept aside by a turning torso.
     follow_min_extension: 0.9
     follow_readiness_drop: 0.02
-    max_speed: 0.15      # m/s, the offer goal moves towards the perceived hand at most this fast
+    max_speed: 0.3       # m/s, the offer goal moves towards the perceived hand at most this fast
   gripper:
     open: 0.04           # m per finger
     closed: 0.0

@@ -187,7 +187,7 @@ class HandConfig:
     via_std: float = 1e-4
     follow_min_extension: float = 0.9
     follow_readiness_drop: float = 0.02
-    max_speed: float = 0.15
+    max_speed: float = 0.3
 
     def __post_init__(self) -> None:
         """Validate."""
