@@ -14,10 +14,11 @@ CPU: ``psutil`` CPU percent of the node process (of one core) over the streaming
 
 Baseline, in the same run: a bare rclpy node (``--baseline-node``) with the same subscriptions,
 the same executor, the same timer rate and the same five publications per tick (cues from the
-same CueEstimator), but no mapping and no phase-state machine. By default it publishes them as
-psm_node does, kept serialized (``conversions.SerializedMessage``); ``--baseline-publish
-message`` fills and publishes message objects instead (psm_node's way before). Targets:
-p99 <= one period + 1 ms, CPU < 15 %.
+same CueEstimator), but no mapping and no phase-state machine. By default
+(``--baseline-style current``) it does its I/O as psm_node does: messages kept serialized
+(``conversions.SerializedMessage``) and the clock read by ``conversions.clock_now_ns``;
+``--baseline-style previous`` fills and publishes message objects and reads rclpy ``Time``
+objects (psm_node's way before). Targets: p99 <= one period + 1 ms, CPU < 15 %.
 
 Usage: ``python benchmarks/bench_psm_node.py [--duration 20] [--rate 250] [--json OUT]``.
 """
@@ -57,7 +58,7 @@ from psm_tools.procs import NodeProcess  # noqa: E402
 class BaselineNode(Node):
     """The same endpoints and per-tick publications as psm_node, without mapping and PSM."""
 
-    def __init__(self, rate: float, publish: str = 'serialized') -> None:
+    def __init__(self, rate: float, style: str = 'current') -> None:
         """Create subscriptions, publishers and the timer."""
         super().__init__('psm_node_baseline')
         from geometry_msgs.msg import PoseStamped
@@ -68,8 +69,8 @@ class BaselineNode(Node):
         self.m_phase = conv.make_matrix_msg(self.n)
         self.m_named = conv.make_joint_state([f'e{k}' for k in range(8)] + states)
         self.m_cues = conv.make_joint_state(CUE_NAMES)
-        self.serialized = publish == 'serialized'
-        if self.serialized:
+        self.current_io = style == 'current'
+        if self.current_io:
             self.s_act = conv.SerializedMessage(self.m_act, ('data',))
             self.s_phase = conv.SerializedMessage(self.m_phase, ('data',))
             self.s_named = conv.SerializedMessage(self.m_named, ('position', 'velocity',
@@ -95,12 +96,16 @@ class BaselineNode(Node):
     def _on_pose(self, which: str, msg) -> None:
         """Store the pose in the cue estimator."""
         pos, quat, _, frame = conv.pose_to_tuple(msg)
-        self.cues.update(which, pos, quat, self.get_clock().now().nanoseconds * 1e-9, frame)
+        if self.current_io:
+            now = conv.clock_now_ns(self.get_clock()) * 1e-9
+        else:
+            now = self.get_clock().now().nanoseconds * 1e-9
+        self.cues.update(which, pos, quat, now, frame)
 
     def _tick(self) -> None:
         """Publish the five per-tick messages."""
-        if self.serialized:
-            self._tick_serialized()
+        if self.current_io:
+            self._tick_current()
             return
         stamp = self.get_clock().now()
         cues = self.cues.cues(stamp.nanoseconds * 1e-9)
@@ -111,9 +116,9 @@ class BaselineNode(Node):
         self.p_cues.publish(conv.set_joint_state(self.m_cues, s, [cues[k] for k in CUE_NAMES]))
         self.p_state.publish(String(data='state home activation=1.000'))
 
-    def _tick_serialized(self) -> None:
+    def _tick_current(self) -> None:
         """Publish the five per-tick messages as psm_node does (kept serialized)."""
-        ns = self.get_clock().now().nanoseconds
+        ns = conv.clock_now_ns(self.get_clock())
         cues = self.cues.cues(ns * 1e-9)
         self.s_act.arrays['data'][:] = self.eye.reshape(-1)
         self.p_act.publish(self.s_act.payload())
@@ -130,10 +135,10 @@ class BaselineNode(Node):
         self.p_state.publish(self.s_state.payload('state home activation=1.000'))
 
 
-def run_baseline_node(rate: float, executor_kind: str, publish: str = 'serialized') -> int:
+def run_baseline_node(rate: float, executor_kind: str, style: str = 'current') -> int:
     """Run the baseline node until SIGINT/SIGTERM (same executor loop as psm_node)."""
     rclpy.init()
-    node = BaselineNode(rate, publish)
+    node = BaselineNode(rate, style)
     executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -267,27 +272,27 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--toggle', type=float, default=0.1, help='hand toggle period (s)')
     p.add_argument('--executor', choices=('events', 'single'), default='events',
                    help='executor of both nodes (psm_node parameter executor)')
-    p.add_argument('--baseline-publish', choices=('serialized', 'message'), default='serialized',
-                   help="how the baseline publishes: kept serialized as psm_node does, or by "
-                   'filling message objects')
+    p.add_argument('--baseline-style', choices=('current', 'previous'), default='current',
+                   help="the baseline's I/O: psm_node's (serialized messages, cheap clock reads) "
+                   'or message objects and rclpy Time objects')
     p.add_argument('--json', type=pathlib.Path, default=None, help='also write the figures')
     p.add_argument('--baseline-node', action='store_true', help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.baseline_node:
-        return run_baseline_node(args.rate, args.executor, args.baseline_publish)
+        return run_baseline_node(args.rate, args.executor, args.baseline_style)
     if 'ROS_DOMAIN_ID' not in os.environ:
         print('note: ROS_DOMAIN_ID not set, using the default domain', file=sys.stderr)
     psm_cmd = [sys.executable, '-m', 'handover_node.psm_node', '--ros-args',
                '-p', f'rate:={args.rate}', '-p', f'executor:={args.executor}']
     base_cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), '--baseline-node',
                 '--rate', str(args.rate), '--executor', args.executor,
-                '--baseline-publish', args.baseline_publish]
+                '--baseline-style', args.baseline_style]
     res = {'baseline': measure(base_cmd, 'baseline', args.duration, args.toggle),
            'psm_node': measure(psm_cmd, 'psm_node', args.duration, args.toggle)}
     period_ms = 1e3 / args.rate
     target = period_ms + 1.0
     print(f'\npsm_node benchmark: {args.rate:g} Hz (period {period_ms:.2f} ms), '
-          f'{args.executor} executor, baseline publishing {args.baseline_publish}, '
+          f'{args.executor} executor, baseline I/O {args.baseline_style}, '
           f'{args.duration:g} s per node, {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.2f}\n')
     print('| node | latency p50 (ms) | p99 (ms) | max (ms) | samples | CPU (% of a core) '
@@ -304,7 +309,7 @@ def main(argv: Optional[List[str]] = None) -> int:
           f"CPU < 15 %: {'met' if s['cpu_percent'] < 15.0 else 'MISSED'}")
     if args.json is not None:
         args.json.write_text(json.dumps({'rate_hz': args.rate, 'executor': args.executor,
-                                         'baseline_publish': args.baseline_publish, **res},
+                                         'baseline_style': args.baseline_style, **res},
                                         indent=2))
     return 0
 

@@ -5,20 +5,22 @@ from __future__ import annotations
 import array
 import json
 import struct
+import time
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 __all__ = [
-    'stamp_to_sec', 'pose_to_tuple', 'make_matrix_msg', 'set_matrix', 'matrix_from_msg',
-    'make_joint_state', 'set_joint_state', 'graph_msg', 'graph_from_msg', 'diagnostics_msg',
-    'MATRIX_DIMS', 'SerializedMessage', 'SerializedString', 'TickMessages',
+    'stamp_to_sec', 'clock_now_ns', 'pose_to_tuple', 'make_matrix_msg', 'set_matrix',
+    'matrix_from_msg', 'make_joint_state', 'set_joint_state', 'graph_msg', 'graph_from_msg',
+    'diagnostics_msg', 'MATRIX_DIMS', 'SerializedMessage', 'SerializedString', 'TickMessages',
 ]
 
 #: Layout labels of the n x n outputs: row = successor j, column = predecessor i (T[j, i]).
@@ -28,6 +30,17 @@ MATRIX_DIMS = ('successor', 'predecessor')
 def stamp_to_sec(stamp: Time) -> float:
     """Return a builtin_interfaces/Time as float seconds."""
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def clock_now_ns(clock: Clock) -> int:
+    """Return ``clock.now().nanoseconds``, cheaply for a ROS clock that ``/clock`` does not drive.
+
+    Such a clock reads the system clock (``CLOCK_REALTIME``, as ``time.time_ns()`` does), so
+    this reads it directly instead of building an rclpy ``Time`` (several µs a call).
+    """
+    if clock.clock_type == ClockType.ROS_TIME and not clock.ros_time_is_active:
+        return time.time_ns()
+    return clock.now().nanoseconds
 
 
 def pose_to_tuple(msg: PoseStamped) -> Tuple[Tuple[float, float, float],

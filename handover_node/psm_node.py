@@ -147,6 +147,7 @@ class PSMNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.pub_graph.publish(conv.graph_msg(self.core.states, self.core.transitions))
 
+        self._node_clock = self.get_clock()
         self._last_arrival: Dict[str, float] = {}
         self._diag_counts = {k: 0 for k in _INPUT_TOPICS}
         self.subs = []
@@ -216,7 +217,7 @@ class PSMNode(Node):
     def _on_pose(self, which: str, msg: PoseStamped) -> None:
         """Convert a pose and hand it to the core (rejections are counted by the core)."""
         pos, quat, stamp, frame_id = conv.pose_to_tuple(msg)
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = conv.clock_now_ns(self._node_clock) * 1e-9
         self._last_arrival[which] = now
         self._diag_counts[which] += 1
         if self.stamp_source == 'arrival':
@@ -229,7 +230,7 @@ class PSMNode(Node):
     def _on_tick(self) -> None:
         """Advance the core to the node clock's now and publish all outputs."""
         start = time.perf_counter()
-        stamp_ns = self.get_clock().now().nanoseconds
+        stamp_ns = conv.clock_now_ns(self._node_clock)
         now = stamp_ns * 1e-9
         dt = 0.0 if self._last_now is None else now - self._last_now
         self._last_now = now

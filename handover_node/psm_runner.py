@@ -155,6 +155,17 @@ class PSMOutputs:
     last_handover: Optional[str]
     cells: np.ndarray = dataclasses.field(repr=False, compare=False)
 
+    @classmethod
+    def _of(cls, **fields: Any) -> 'PSMOutputs':
+        """Build from every field by name, without the frozen ``__init__`` (cheaper per tick).
+
+        The generated ``__init__`` sets each field through ``object.__setattr__``; this fills
+        the instance dictionary in one update and gives the same object.
+        """
+        out = cls.__new__(cls)
+        out.__dict__.update(fields)
+        return out
+
     def _matrix(self, key: str, edge_values: np.ndarray,
                 diagonal: Optional[np.ndarray] = None) -> np.ndarray:
         """Return the n x n matrix of per-edge values (and a diagonal), built once."""
@@ -364,7 +375,7 @@ class HandoverPSM:
         else:
             dominant = ('state', self.states[i], float(st[i]), None)
         self._count(dominant)
-        return PSMOutputs(
+        return PSMOutputs._of(
             t=float(psm.t), now=float(now),
             cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias.copy(),
             greediness=greed.copy(), edge_activations=lam, edge_phases=phi,

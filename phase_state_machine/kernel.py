@@ -13,6 +13,7 @@ dominates for a handful of entries.
 from __future__ import annotations
 
 import math
+import operator
 from typing import Optional
 
 import numpy as np
@@ -47,18 +48,18 @@ def _filter_towards(cur: np.ndarray, target: np.ndarray, c: float, tol: float) -
     return False
 
 
-def _filter_list(cur: np.ndarray, target: np.ndarray, target_list: list, c: float,
-                 tol: float) -> tuple:
+def _filter_list(cur: np.ndarray, target: np.ndarray, target_list: list, target_abs: float,
+                 c: float, tol: float) -> tuple:
     """:func:`_filter_towards` on Python floats; return ``(new list, equal, max |new|)``.
 
-    ``cur`` (an array) is updated in place as well.
+    ``cur`` (an array) is updated in place as well; ``target_abs`` is ``max |target|``.
     """
     new = [x + (t - x) * c for x, t in zip(cur.tolist(), target_list)]
-    if max(abs(t - x) for x, t in zip(new, target_list)) <= tol:
+    if max(map(abs, map(operator.sub, target_list, new))) <= tol:
         cur[:] = target
-        return target_list, True, max(abs(t) for t in target_list)
+        return target_list, True, target_abs
     cur[:] = new
-    return new, False, max(abs(x) for x in new)
+    return new, False, max(map(abs, new))
 
 
 class Kernel:
@@ -381,8 +382,9 @@ class Kernel:
         """Cache the per-state coefficients pre-multiplied by the sub-step ``h``."""
         self._h = h
         self.h_alpha = self.alpha * h
-        self.h_a0 = self.a0 * h
-        self.h_alpha2 = self.alpha2 * h
+        if not self.dense:
+            self.h_a0 = self.a0 * h
+            self.h_alpha2 = self.alpha2 * h
 
     def _scale_coupling(self, h: float) -> None:
         """Cache the coupling coefficients pre-multiplied by ``h`` (after a rebuild or new h)."""
@@ -438,13 +440,13 @@ class Kernel:
         """:meth:`_filter` on Python floats, for the scalar (small dense) kernel."""
         changed = False
         if not self._g_eq:
-            g, self._g_eq, self._g_abs = _filter_list(self.g, self.g_target, self._gt_list, c,
-                                                      self._g_tol)
+            g, self._g_eq, self._g_abs = _filter_list(self.g, self.g_target, self._gt_list,
+                                                      self._gt_abs, c, self._g_tol)
             self._rebuild_coupling_scalar(g)
             changed = True
         if not self._b_eq:
-            b, self._b_eq, self._b_abs = _filter_list(self.b, self.b_target, self._bt_list, c,
-                                                      self._b_tol)
+            b, self._b_eq, self._b_abs = _filter_list(self.b, self.b_target, self._bt_list,
+                                                      self._bt_abs, c, self._b_tol)
             self._rebuild_bias_scalar(b)
             self._b_neg = self.avoid_on
             changed = True

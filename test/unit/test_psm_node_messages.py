@@ -85,3 +85,24 @@ def test_serialized_message_views_and_stamp():
     assert back.velocity == array.array('d', [1.5, -2.0, 3.25])
     assert back.position == array.array('d', [0.0, 0.0, 0.0])
     assert (back.header.stamp.sec, back.header.stamp.nanosec) == (12, 999_999_999)
+
+
+def test_clock_now_ns_reads_the_same_clock():
+    """Off /clock a ROS clock is the system clock; with a /clock override it is the override."""
+    import time
+
+    from rclpy.clock import Clock, ClockType, ROSClock
+    from rclpy.time import Time
+
+    clock = ROSClock()
+    before = clock.now().nanoseconds
+    value = conv.clock_now_ns(clock)
+    after = clock.now().nanoseconds
+    assert before <= value <= after
+    clock._set_ros_time_is_active(True)  # what a TimeSource does under use_sim_time
+    clock.set_ros_time_override(Time(seconds=5, nanoseconds=7))
+    assert conv.clock_now_ns(clock) == 5_000_000_007
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    before = time.monotonic_ns()
+    value = conv.clock_now_ns(steady)
+    assert before - 10_000_000 <= value <= time.monotonic_ns() + 10_000_000

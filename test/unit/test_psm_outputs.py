@@ -1,5 +1,7 @@
 """The one-pass outputs (machine.outputs, HandoverPSM.tick) equal the per-property values."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -57,4 +59,14 @@ def test_tick_matrices_equal_machine_matrices(behaviour):
         assert np.array_equal(out.edge_activations, core.psm.edge_activations)
         assert np.array_equal(out.state_activations, core.psm.state_activations)
         assert out.dominant == core.psm.dominant()
+        assert all(hasattr(out, f.name) for f in dataclasses.fields(out))
     assert core.psm.t > 9.0
+
+
+def test_outputs_snapshot_is_frozen():
+    """A tick's PSMOutputs keeps its fields: assigning one raises, as for the dataclass."""
+    core = HandoverPSM(load_handover_config(default_handover_file()), CueConfig())
+    out = core.tick(0.0, 0.0)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        out.handovers = 3
+    assert out.activations.shape == (5, 5) and out.activations is out.activations
