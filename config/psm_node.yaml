@@ -17,7 +17,7 @@ psm_node:
     cues:
       ready_distance_near: 1.3  # m, readiness 1 nearer than this (torso to robot base)
       ready_distance_far: 2.0   # m, readiness 0 farther than this
-      facing_angle_full: 30.0   # deg, facing 1 within this angle of the robot direction
+      facing_angle_full: 10.0   # deg, facing 1 within this angle of the robot direction
       facing_angle_zero: 75.0   # deg, facing 0 beyond this
       extension_min: 0.15       # m, hand ahead of the torso: extension 0 below
       extension_max: 0.42       # m, extension 1 above

@@ -244,9 +244,10 @@ class HandoverController:
                 # the goal moves towards the hand at most max_speed (see HandConfig)
                 delta = goal - hand.solved_at
                 dist = float(np.linalg.norm(delta))
-                # (time since the last solve, at most 0.1 s: a goal held for a while must not
-                # jump when the hand is offered again)
-                step = hc.max_speed * min(self._time - hand.last_time, 0.1)
+                # (time since the last solve, at most one solve interval: a goal that rested or
+                # was held for a while must not jump when the hand starts to move)
+                step = hc.max_speed * min(self._time - hand.last_time,
+                                          max(hc.min_interval, self.dt))
                 if dist > step:
                     goal = hand.solved_at + delta * (step / dist)
             target = goal + np.array([0.0, 0.0, hc.tcp_offset])

@@ -102,7 +102,7 @@ class CueConfig:
 
     ready_distance_near: float = 1.3
     ready_distance_far: float = 2.0
-    facing_angle_full: float = 30.0
+    facing_angle_full: float = 10.0
     facing_angle_zero: float = 75.0
     extension_min: float = 0.15
     extension_max: float = 0.42

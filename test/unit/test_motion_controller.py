@@ -239,8 +239,9 @@ def test_offer_goal_holds_while_the_hand_is_not_offered(config, library):
     # follows the hand to its new place, at most hand.max_speed
     q_step = ticks(25, moved, {'readiness': 0.8, 'extension_left': 1.0, 'extension_right': 0.0})
     moved_by = np.linalg.norm(c.kin.fk(q_step)[0] - c.kin.fk(q_offered)[0])
-    # (the first solve after the hold may cover up to 0.1 s of motion)
-    assert 0.005 < moved_by <= config.hand.max_speed * (25 / 250 + 0.1) + 0.005
+    # (the first solve after the hold may cover one solve interval of motion)
+    assert 0.005 < moved_by <= (config.hand.max_speed * (25 / 250 + config.hand.min_interval)
+                                + 0.005)
     q_follow = ticks(800, moved, {'readiness': 0.8, 'extension_left': 1.0,
                                   'extension_right': 0.0})
     assert np.max(np.abs(q_follow - q_offered)) > 0.1
