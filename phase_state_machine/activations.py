@@ -19,7 +19,7 @@ from typing import Optional
 import numpy as np
 
 __all__ = ['edge_activations', 'state_activations', 'edge_phases', 'edge_phase_velocities',
-           'outputs', 'to_matrix', 'normalized', 'TINY']
+           'outputs', 'outputs_small', 'to_matrix', 'normalized', 'TINY']
 
 TINY = 1e-12
 # 0-d arrays of the same doubles: cheaper operands for numpy than Python floats (same results)
@@ -99,6 +99,41 @@ def outputs(x: np.ndarray, src: np.ndarray, dst: np.ndarray,
     st = x * x
     st *= rest / (n2 + TINY)
     return lam, phi, st
+
+
+def outputs_small(x: np.ndarray, edges: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`outputs` with the per-edge arithmetic on Python floats (for small graphs).
+
+    ``edges`` is a list of ``(src, dst, sign)`` (sign 0.0 for an unsigned edge). The norms and
+    sums stay numpy calls (BLAS and numpy summation orders); every other operation is the same
+    IEEE operation in the same order, so the values are the same bit for bit, at a fraction
+    of the per-call cost of numpy on a few elements.
+    """
+    xl = x.tolist()
+    al = [abs(v) for v in xl]
+    n2 = float(x.dot(x))
+    n1 = float(np.add.reduce(np.abs(x)))
+    n14 = n1 ** 4
+    k = 16.0 * n2
+    lam = []
+    phi = []
+    for i, j, sign in edges:
+        ai = al[i]
+        aj = al[j]
+        s = ai + aj
+        phi.append(aj / (s + TINY))
+        s = s * s
+        v = ai * aj * k / ((s * s + n14) + TINY)
+        if v > 1.0:
+            v = 1.0
+        if sign and xl[i] * xl[j] * sign < 0.0:
+            v = 0.0
+        lam.append(v)
+    lam_a = np.array(lam)
+    rest = max(0.0, 1.0 - float(np.add.reduce(lam_a)))
+    st = x * x
+    st *= rest / (n2 + TINY)
+    return lam_a, np.array(phi), st
 
 
 def edge_phase_velocities(x: np.ndarray, dx: np.ndarray, src: np.ndarray,

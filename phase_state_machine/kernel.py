@@ -147,6 +147,7 @@ class Kernel:
         self._c_sig = m.signs[np.maximum(edge, 0)].astype(float)
         self._c_gidx = np.flatnonzero(gated)
         self._c_gsig = self._c_sig[self._c_gidx]
+        self._ones = np.ones(n)
         self._empty_i = np.zeros(0, dtype=np.intp)
         self._empty_f = np.zeros(0)
         self._b_ib2 = self.inv_beta[src] ** 2
@@ -497,7 +498,7 @@ class Kernel:
             else:
                 d = np.bincount(self.bdst, self.h_bval * q[self.bsrc], minlength=self.n)
             if self.unit_beta:
-                d *= 1.0 - ax
+                d *= np.subtract(self._ones, ax, out=ax)
             else:
                 d *= 1.0 - ax * self.inv_beta
             m += d

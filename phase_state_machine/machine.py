@@ -74,6 +74,8 @@ class PhaseStateMachine:
         self._signs = (self._model.signs.astype(float) if self._model.signs.any()
                        else None)
         self._ends = np.concatenate([self._model.src, self._model.dst])
+        self._edge_list = list(zip(self._model.src.tolist(), self._model.dst.tolist(),
+                                   self._model.signs.astype(float).tolist()))
         self._kernel = Kernel(self._model, params, dense=dense)
         n, e = graph.n, graph.n_edges
         self._bias = np.zeros(e)
@@ -158,6 +160,8 @@ class PhaseStateMachine:
         self._signs = (self._model.signs.astype(float) if self._model.signs.any()
                        else None)
         self._ends = np.concatenate([self._model.src, self._model.dst])
+        self._edge_list = list(zip(self._model.src.tolist(), self._model.dst.tolist(),
+                                   self._model.signs.astype(float).tolist()))
         kernel = Kernel(self._model, self._params, dense=self._dense)
         kernel.rng = self._kernel.rng
         kernel.set_greediness(self._greed)
@@ -367,6 +371,8 @@ class PhaseStateMachine:
             lam, phi, _ = self._hybrid.edge_outputs()
             return lam, phi, self._hybrid.state_outputs()
         m = self._model
+        if self._kernel.scalar:
+            return act.outputs_small(self._x, self._edge_list)
         return act.outputs(self._x, m.src, m.dst, self._signs, self._ends)
 
     @property

@@ -70,3 +70,25 @@ def test_outputs_snapshot_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         out.handovers = 3
     assert out.activations.shape == (5, 5) and out.activations is out.activations
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_outputs_small_equals_outputs(seed):
+    """The Python-float variant equals the numpy one bit for bit (zeros, signs, Λ at 1)."""
+    from phase_state_machine import activations as act
+    rng = np.random.default_rng(seed)
+    g = random_graph(rng, int(rng.integers(2, 9)))
+    signs = g.edge_signs.astype(float)
+    edges = list(zip(g.src.tolist(), g.dst.tolist(), signs.tolist()))
+    for k in range(200):
+        x = rng.normal(size=g.n) * 10.0 ** rng.uniform(-8, 0, g.n)
+        x[rng.random(g.n) < 0.2] = 0.0
+        if k % 7 == 0 and g.n_edges:  # two equal components: Λ of their edge at (or near) 1
+            x[:] = 0.0
+            x[g.src[0]] = x[g.dst[0]] = rng.uniform(0.1, 2.0)
+        small = act.outputs_small(x, edges)
+        ref = act.outputs(x, g.src, g.dst, signs if signs.any() else None)
+        for a, b in zip(small, ref):
+            assert a.shape == b.shape and np.array_equal(a, b), (k, a, b)
+        assert np.array_equal(ref[0], act.edge_activations(x, g.src, g.dst, g.edge_signs))
+        assert np.array_equal(ref[2], act.state_activations(x, ref[0]))
