@@ -72,8 +72,9 @@ def test_outputs_layout_and_decisions(node_and_harness):
     assert list(msg.name) == EDGES + STATES
     assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 13
     assert list(msg.position[8:]) == [0.0] * 5
-    assert msg.effort[8 + 2] > 0.5  # holding
     assert msg.header.stamp.sec > 0
+    # /psm/state names holding as soon as it dominates, which can be at Λ = 0.49
+    assert wait_for(lambda: named_value(h, 'holding', 'effort') > 0.5, 2.0)
 
     h.person.left = 1.0  # left hand out: reach to the left
     t0 = time.monotonic()
