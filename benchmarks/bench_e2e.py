@@ -6,17 +6,37 @@ it.
 
 `sim_bridge` (MuJoCo, real time), `psm_node` and `handover_controller` run as processes on
 simulated time; this script plays the person itself (30 Hz, like a skeleton tracker) and listens
-to `/arm_controller/commands`. Each trial starts from rest, so "moves differently" is exact: the
-first command that differs from the held one.
+to `/arm_controller/commands`.
+
+Each trial starts from rest: the command stream is still (every command of the last 0.5 s equal
+to within 1e-12 rad; the PSM and the limit filter settle exponentially, so this takes some
+seconds). Where it does not get that still within 15 s (resting at the end of an offer), a rest
+to within 1e-9 rad is accepted and the thresholds below it are raised to ten times that floor.
+Then one pose message changes a cue, and the latency is the receive time of a command minus the
+publish time of that message (wall clock, same host), for four thresholds on the command's
+deviation from the resting one:
+
+- `Λ changes`: the psm_node stage, the first `/psm/activations` message that differs from the
+  last one before the cue.
+- `first differing command` (> 1e-11 rad, ten times the rest tolerance): the first command
+  computed from the changed cue. The PSM responds to a cue continuously: its first tick after
+  the cue already moves Λ (by ~3e-4 for a hand coming out), and the mixer's λ² weighting turns
+  that into a pull of nanoradians or less. This is the causal latency that the issue's target
+  (two control periods plus DDS latency, < 15 ms at 250 Hz) is about.
+- `> 1 nrad`, `> 0.1 mrad` and `> 1 mrad`: when that motion grows. This is set by the PSM's
+  dynamics (a transition leaves its saddle smoothly; B and g are low-passed by 50 ms), by the
+  mixer and by the jerk-limited controller, not by the plumbing.
+
+The control trials (no change at all, 100 ms) show whether a resting stream ever deviates by
+itself: a false detection there would make the first row meaningless.
 
 - `hand out`: the robot holds the object still in `holding` (the person is turned away); one
   message turns the person to face the robot with the left hand out.
 - `turn away`: the robot rests at the end of an offer (the hand is out of reach, so it waits
   there without releasing); one message turns the person away.
 
-Latency = receive time of that command − publish time of the pose message (wall clock, same
-host). The target is two control periods plus DDS latency, under 15 ms at 250 Hz. The baseline
-row is the bare DDS round trip measured in the same run: a pose echoed back by a relay node.
+The baseline row is the bare DDS round trip measured in the same run: a pose echoed back by a
+relay node.
 
     .venv/bin/python benchmarks/bench_e2e.py [--trials 8]
 """
@@ -46,8 +66,12 @@ from psm_tools.bringup import config_dir, unpause_sim  # noqa: E402
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E402
 from sim_bridge.human import hand_position, yaw_to_quat_xyzw  # noqa: E402
 
-#: rad: a command deviating from the extrapolated resting stream by more counts as a reaction
-THRESHOLD = 1e-4
+#: rad: deviation thresholds from the resting command: the first differing command (ten times
+#: the rest tolerance, far above float rounding of ~1e-16 rad), 1 nrad, 0.1 mrad and 1 mrad
+THRESHOLDS = {'first differing command': 1e-11, '> 1 nrad': 1e-9, '> 0.1 mrad': 1e-4,
+              '> 1 mrad': 1e-3}
+#: rad: the command stream counts as at rest when it varies by less than this over 0.5 s
+REST = 1e-12
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -63,8 +87,12 @@ class Person:
         self.pubs = {p: node.create_publisher(PoseStamped, f'/human/{p}', SENSOR)
                      for p in ('torso', 'left_hand', 'right_hand')}
         self.commands: list[tuple[float, np.ndarray]] = []
+        self.lams: list[tuple[float, np.ndarray]] = []
         node.create_subscription(Float64MultiArray, '/arm_controller/commands',
                                  self._on_command, RELIABLE)
+        node.create_subscription(Float64MultiArray, '/psm/activations',
+                                 lambda m: self.lams.append((time.perf_counter(),
+                                                             np.array(m.data))), RELIABLE)
         self.x, self.yaw, self.left = 1.1, 0.0, 0.0
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -100,45 +128,71 @@ def _spin_for(executor, person: Person, seconds: float, period: float = 1 / 30) 
         executor.spin_once(timeout_sec=0.002)
 
 
-def _still(person: Person, window: float = 0.5) -> bool:
-    """Return True when the commands moved less than 1 mrad over the last `window` s."""
+def _still(person: Person, tol: float, window: float = 0.5) -> bool:
+    """Return True when the commands varied by less than `tol` (rad) over the last `window` s."""
     now = time.perf_counter()
     recent = [q for t, q in person.commands if now - t < window]
-    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) < 1e-3
+    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) < tol
 
 
-def _wait_still(executor, person: Person, timeout: float) -> bool:
+def _wait_still(executor, person: Person, timeout: float, tol: float = REST) -> bool:
     end = time.perf_counter() + timeout
     while time.perf_counter() < end:
         _spin_for(executor, person, 0.2)
-        if _still(person):
+        if _still(person, tol):
             return True
     return False
 
 
-def _reaction(executor, person: Person, change, timeout: float = 2.0):
-    """Apply `change`, publish it, return the latency to the first command that deviates.
+def _wait_rest(executor, person: Person, timeout: float):
+    """Wait for rest; return the variation floor reached (REST, else 1e-9), None if neither."""
+    if _wait_still(executor, person, timeout / 2):
+        return REST
+    if _wait_still(executor, person, timeout / 2, tol=1e-9):
+        return 1e-9
+    return None
 
-    Near rest the commands still drift smoothly (the PSM settles exponentially); a command
-    deviates when it leaves the quadratic extrapolation of the three before the cue by more than
-    `THRESHOLD`; the control trials (no change at all) show how often that happens by itself.
+
+def _reaction(executor, person: Person, change, floor: float = REST,
+              timeout: float = 2.0) -> dict:
+    """Apply `change`, publish it; return the latency (s) per threshold (None: not within).
+
+    Thresholds below ten times the rest `floor` are raised to it. The key 'Λ changes' is the
+    psm_node stage: the first /psm/activations differing from the last one before the cue.
     """
-    (_, q0), (_, q1), (_, q2) = person.commands[-3:]
-    vel, acc = q2 - q1, (q2 - q1) - (q1 - q0)
-    n_before = len(person.commands)
+    q_rest = person.commands[-1][1]
+    lam_rest = person.lams[-1][1] if person.lams else None
+    n_before, n_lam = len(person.commands), len(person.lams)
     change(person)
     t_pub = person.publish()
     end = t_pub + timeout
     next_pub = t_pub + 1 / 30
-    while time.perf_counter() < end:
+    limits = {name: max(th, 10.0 * floor) for name, th in THRESHOLDS.items()}
+    found = {name: None for name in THRESHOLDS}
+    found['Λ changes'] = None
+    checked = n_before
+    while time.perf_counter() < end and any(v is None for v in found.values()):
         executor.spin_once(timeout_sec=0.0005)
-        for k, (t, q) in enumerate(person.commands[n_before:], 1):
-            if t > t_pub and np.max(np.abs(q - (q2 + k * vel + 0.5 * k * k * acc))) > THRESHOLD:
-                return t - t_pub
+        for t, q in person.commands[checked:]:
+            dev = float(np.max(np.abs(q - q_rest)))
+            for name, th in limits.items():
+                if found[name] is None and t > t_pub and dev > th:
+                    found[name] = t - t_pub
+        checked = len(person.commands)
+        if found['Λ changes'] is None and lam_rest is not None:
+            for t, lam in person.lams[n_lam:]:
+                if (t > t_pub and lam.shape == lam_rest.shape
+                        and float(np.max(np.abs(lam - lam_rest))) > 1e-12):
+                    found['Λ changes'] = t - t_pub
+                    break
         if time.perf_counter() >= next_pub:
             person.publish()
             next_pub += 1 / 30
-    return None
+    return found
+
+
+def _ms(x) -> str:
+    return '-' if x is None else f'{x * 1e3:.1f} ms'
 
 
 def _relay_baseline(node, executor, n: int = 200) -> np.ndarray:
@@ -202,6 +256,8 @@ def main(argv=None) -> int:
     executor.add_node(node)
     person = Person(node)
     results = {'hand out': [], 'turn away': [], 'no change (control)': []}
+    skipped = {'hand out': 0, 'turn away': 0}
+    floors = {'hand out': [], 'turn away': []}
     cpu = {}
     try:
         for p in procs:
@@ -210,7 +266,7 @@ def main(argv=None) -> int:
         _spin_for(executor, person, 2.0)
         unpause_sim()
         print('picking the object up (person turned away) ...', file=sys.stderr, flush=True)
-        if not _wait_still(executor, person, 40.0):
+        if not _wait_still(executor, person, 60.0, tol=1e-3):
             raise RuntimeError('the arm never came to rest in holding')
         handles = [psutil.Process(p.pid) for p in procs]
         for h in handles:
@@ -219,25 +275,34 @@ def main(argv=None) -> int:
         for k in range(args.trials):
             # hand out, from rest in holding; the hand is out of reach (x = 1.7): no release
             person.x = 1.7
-            results['no change (control)'].append(_reaction(executor, person, lambda p: None,
-                                                            timeout=0.1))
+            floor = _wait_rest(executor, person, 30.0)
+            if floor is not None:
+                floors['hand out'].append(floor)
+                results['no change (control)'].append(
+                    _reaction(executor, person, lambda p: None, floor, timeout=0.1))
 
-            def face(p):
-                p.yaw, p.left = math.pi, 1.0
-            results['hand out'].append(_reaction(executor, person, face))
-            if _wait_still(executor, person, 30.0):
+                def face(p):
+                    p.yaw, p.left = math.pi, 1.0
+                results['hand out'].append(_reaction(executor, person, face, floor))
+            else:
+                skipped['hand out'] += 1
+                person.yaw, person.left = math.pi, 1.0
+            floor = _wait_rest(executor, person, 30.0)
+            if floor is not None:
+                floors['turn away'].append(floor)
+
                 def turn(p):
                     p.yaw = 0.0
-                results['turn away'].append(_reaction(executor, person, turn))
+                results['turn away'].append(_reaction(executor, person, turn, floor))
             else:
-                print('the arm did not come to rest at the offer: turn-away trial skipped',
-                      file=sys.stderr, flush=True)
+                skipped['turn away'] += 1
                 person.yaw = 0.0
             person.left = 0.0
-            if not _wait_still(executor, person, 40.0):
+            if not _wait_still(executor, person, 40.0, tol=1e-3):
                 raise RuntimeError('the arm never came back to rest in holding')
-            print(f'trial {k + 1}/{args.trials}: ' + ', '.join(
-                f'{n} {v[-1]}' for n, v in results.items() if v), file=sys.stderr, flush=True)
+            print(f'trial {k + 1}/{args.trials}: ' + '; '.join(
+                f'{n}: ' + ', '.join(f'{t} {_ms(x)}' for t, x in v[-1].items())
+                for n, v in results.items() if v), file=sys.stderr, flush=True)
         wall = time.perf_counter() - t_cpu
         for p, h in zip(procs, handles):
             cpu[p.name] = h.cpu_percent(None)
@@ -247,19 +312,30 @@ def main(argv=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
         stop_all(procs, timeout=10.0)
-    print('\n| cue | trials | p50 (ms) | p99 (ms) | max (ms) | vs DDS round trip p50 |')
-    print('|---|---|---|---|---|---|')
+    print('\n| cue | deviation from rest | trials | p50 (ms) | p99 (ms) | max (ms) | '
+          'vs DDS round trip p50 |')
+    print('|---|---|---|---|---|---|---|')
     base50 = float(np.percentile(baseline, 50)) * 1e3 if baseline.size else math.nan
-    for kind, values in results.items():
-        v = np.array([x for x in values if x is not None]) * 1e3
-        missed = sum(x is None for x in values)
-        if kind.startswith('no change'):
-            print(f'| {kind}: false detections within 100 ms | {len(values)} | '
-                  f'{v.size} of {len(values)} | | | |')
-        elif v.size:
-            print(f'| {kind} | {len(values)} (missed {missed}) | {np.percentile(v, 50):.1f} | '
-                  f'{np.percentile(v, 99):.1f} | {v.max():.1f} | '
-                  f'{np.percentile(v, 50) / base50:.1f}x |')
+    for kind in ('hand out', 'turn away'):
+        for name in ('Λ changes', *THRESHOLDS):
+            values = [r[name] for r in results[kind]]
+            v = np.array([x for x in values if x is not None]) * 1e3
+            missed = sum(x is None for x in values)
+            trials = (f'{len(values)} (missed {missed}, not at rest {skipped[kind]})'
+                      if missed or skipped[kind] else str(len(values)))
+            if v.size:
+                print(f'| {kind} | {name} | {trials} | {np.percentile(v, 50):.1f} | '
+                      f'{np.percentile(v, 99):.1f} | {v.max():.1f} | '
+                      f'{np.percentile(v, 50) / base50:.1f}x |')
+    for kind, fl in floors.items():
+        if fl:
+            print(f'| {kind}: rest floor (command variation over 0.5 s before the cue) | '
+                  f'{", ".join(f"{x:.0e}" for x in sorted(set(fl)))} rad | {len(fl)} | | | | |')
+    control = results['no change (control)']
+    for name in THRESHOLDS:
+        false = sum(r[name] is not None for r in control)
+        print(f'| no change (control, 100 ms) | {name}: false detections | {len(control)} | '
+              f'{false} of {len(control)} | | | |')
     if baseline.size:
         print(f'| baseline: DDS round trip (relay) | {baseline.size} | {base50:.2f} | '
               f'{np.percentile(baseline, 99) * 1e3:.2f} | {baseline.max() * 1e3:.2f} | 1.0x |')
