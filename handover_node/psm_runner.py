@@ -348,7 +348,7 @@ class HandoverPSM:
         cues, bias, greed, changed = self._inputs(now)
         if changed:
             self._bias_matrix[self._succ, self._pred] = bias
-            self.psm.set_bias(self._bias_matrix)
+            self.psm.set_edge_bias(bias)  # = set_bias(self._bias_matrix), without the matrix
             self.psm.set_greediness(greed)
         dt = min(float(dt), self.max_dt)
         psm = self.psm

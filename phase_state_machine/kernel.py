@@ -177,8 +177,10 @@ class Kernel:
         if self.tau <= 0.0:
             self.g = self.g_target.copy()
             self._rebuild_coupling()
-        self._refresh_filtering()
-        self._update_kappa()
+        self._g_eq = bool(np.array_equal(self.g, self.g_target))
+        self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
+        self._measure_g()
+        self._kappa()
 
     def set_bias(self, b: np.ndarray) -> None:
         """Set the per-edge bias target (filtered if a time constant is set)."""
@@ -186,8 +188,10 @@ class Kernel:
         if self.tau <= 0.0:
             self.b = self.b_target.copy()
             self._rebuild_bias()
-        self._refresh_filtering()
-        self._update_kappa()
+        self._b_eq = bool(np.array_equal(self.b, self.b_target))
+        self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
+        self._measure_b()
+        self._kappa()
 
     def set_speed(self, speed_edges: np.ndarray, speed_states: np.ndarray) -> None:
         """Set the speed exponents A of transitions and states."""
@@ -222,26 +226,34 @@ class Kernel:
 
     def _update_kappa(self) -> None:
         """Recompute every part of the stiffness bound from the arrays, then the bound."""
-        self._gt_abs = float(np.abs(self.g_target).max())
-        self._g_abs = float(np.abs(self.g).max())
-        self._gt_list = self.g_target.tolist()
-        self._bt_list = self.b_target.tolist()
-        self._g_tol = _CONVERGED * (1.0 + self._gt_abs)
+        self._measure_g()
+        self._measure_b()
         amax = 0.0
         if self.speed_e.size:
             amax = max(amax, float(self.speed_e.max()))
         amax = max(amax, float(self.speed_s.max()))
         self._eta_max = 2.0 ** max(0.0, amax)
+        self._kmax = float(np.abs(self.phase_gain).max()) if self.phase_gain.size else 0.0
+        self._kappa()
+
+    def _measure_g(self) -> None:
+        """Cache max |g|, max |g_target|, the snap tolerance and the target as a list."""
+        self._gt_abs = float(np.abs(self.g_target).max())
+        self._g_abs = float(np.abs(self.g).max())
+        self._gt_list = self.g_target.tolist()
+        self._g_tol = _CONVERGED * (1.0 + self._gt_abs)
+
+    def _measure_b(self) -> None:
+        """Cache max |b|, max |b_target|, their signs, the snap tolerance and the target list."""
         if self.b.size:
             self._b_abs = float(np.abs(self.b).max())
             self._bt_abs = float(np.abs(self.b_target).max())
         else:
             self._b_abs = self._bt_abs = 0.0
+        self._bt_list = self.b_target.tolist()
         self._b_tol = _CONVERGED * (1.0 + self._bt_abs)
         self._b_neg = bool((self.b < 0.0).any())
         self._bt_neg = bool((self.b_target < 0.0).any())
-        self._kmax = float(np.abs(self.phase_gain).max()) if self.phase_gain.size else 0.0
-        self._kappa()
 
     def _kappa(self) -> None:
         """Set the stiffness bound (1/s) that sets the number of Euler sub-steps.

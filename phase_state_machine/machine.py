@@ -197,6 +197,19 @@ class PhaseStateMachine:
             self._hybrid.b_target = self._bias.copy()
         self._cache = {}
 
+    def set_edge_bias(self, bias: Any) -> None:
+        """Set the biases per transition in edge order, shape (n_edges,).
+
+        The same as :meth:`set_bias` with these values as the (n, n) matrix, without building
+        and checking one (cheaper when the inputs change at every tick).
+        """
+        arr = check_state_vector(bias, self._graph.n_edges, 'bias')
+        self._bias = check_magnitude('bias', arr, MAX_BIAS)
+        self._kernel.set_bias(self._bias)
+        if self._hybrid is not None:
+            self._hybrid.b_target = self._bias.copy()
+        self._cache = {}
+
     def set_greediness(self, greediness: Any) -> None:
         """Set the greediness ``g`` per state: ``{'b': 2.0}`` or a vector (n,)."""
         self._greed = check_magnitude(

@@ -92,3 +92,35 @@ def test_outputs_small_equals_outputs(seed):
             assert a.shape == b.shape and np.array_equal(a, b), (k, a, b)
         assert np.array_equal(ref[0], act.edge_activations(x, g.src, g.dst, g.edge_signs))
         assert np.array_equal(ref[2], act.state_activations(x, ref[0]))
+
+
+def test_set_edge_bias_equals_set_bias_of_the_matrix():
+    """Per-edge biases give the same trajectory, bit for bit, as the same values as a matrix."""
+    from phase_state_machine.exceptions import InputError
+    rng = np.random.default_rng(5)
+    g = random_graph(rng, 6, 0.4)
+    biases = [rng.uniform(-0.01, 0.05, g.n_edges) for _ in range(8)]
+    greeds = [rng.uniform(-2.0, 8.0, g.n) for _ in range(8)]
+    runs = []
+    for use_edges in (False, True):
+        psm = PhaseStateMachine(g, PSMParams(alpha=8.0, filter_time_constant=0.02))
+        xs = []
+        for k in range(400):
+            if k % 50 == 0:
+                b = biases[k // 50]
+                if use_edges:
+                    psm.set_edge_bias(b)
+                else:
+                    m = np.zeros((g.n, g.n))
+                    m[g.dst, g.src] = b
+                    psm.set_bias(m)
+                psm.set_greediness(greeds[k // 50])
+            psm.step(0.004)
+            xs.append(psm.x)
+        runs.append(np.array(xs))
+    assert np.array_equal(runs[0], runs[1])
+    assert np.array_equal(psm.bias, biases[-1])
+    with pytest.raises(InputError):
+        psm.set_edge_bias(np.zeros(g.n_edges + 1))
+    with pytest.raises(InputError):
+        psm.set_edge_bias(np.full(g.n_edges, np.nan))
