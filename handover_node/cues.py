@@ -151,11 +151,13 @@ class CueConfig:
 
 @dataclasses.dataclass
 class _Sample:
-    """The last accepted pose of one input."""
+    """The last accepted pose of one input (``p``, ``q``: the same values as Python floats)."""
 
     pos: np.ndarray
     quat: np.ndarray
     stamp: float
+    p: Tuple[float, ...] = ()
+    q: Tuple[float, ...] = ()
 
 
 class CueEstimator:
@@ -213,8 +215,10 @@ class CueEstimator:
         if reason is not None:
             self.rejected[which][reason] += 1
             return reason
-        self._samples[which] = _Sample(np.array(pos, dtype=float),
-                                       np.array(quat_xyzw, dtype=float), float(stamp))
+        pos_a = np.array(pos, dtype=float)
+        quat_a = np.array(quat_xyzw, dtype=float)
+        self._samples[which] = _Sample(pos_a, quat_a, float(stamp), tuple(pos_a.tolist()),
+                                       tuple(quat_a.tolist()))
         self.accepted[which] += 1
         self._cached = None
         return None
@@ -253,21 +257,27 @@ class CueEstimator:
         out = dict.fromkeys(CUE_NAMES, 0.0)
         torso = self._samples['torso']
         tcp = self._samples['tcp']
-        f_tcp = self.freshness('tcp', now)
+        fresh = {}
         for side in ('left', 'right'):
             hand = self._samples[side + '_hand']
-            if hand is None or tcp is None:
-                continue
-            d = float(np.linalg.norm(hand.pos - tcp.pos))
-            out['contact_' + side] = ((1.0 - smoothstep(c.contact_near, c.contact_far, d))
-                                      * self.freshness(side + '_hand', now) * f_tcp)
+            if hand is not None:
+                fresh[side] = self.freshness(side + '_hand', now)
+        if tcp is not None:
+            f_tcp = self.freshness('tcp', now)
+            for side in ('left', 'right'):
+                hand = self._samples[side + '_hand']
+                if hand is None:
+                    continue
+                d = float(np.linalg.norm(hand.pos - tcp.pos))
+                out['contact_' + side] = ((1.0 - smoothstep(c.contact_near, c.contact_far, d))
+                                          * fresh[side] * f_tcp)
         if torso is None:
             return out
         f_torso = self.freshness('torso', now)
-        tx, ty = float(torso.pos[0]), float(torso.pos[1])
+        tx, ty = torso.p[0], torso.p[1]
         dist = math.hypot(tx, ty)
         out['proximity'] = 1.0 - smoothstep(c.ready_distance_near, c.ready_distance_far, dist)
-        heading = heading_xy(torso.quat)
+        heading = heading_xy(torso.q)
         if heading is None:
             return out
         if dist > 1e-9:
@@ -279,8 +289,7 @@ class CueEstimator:
             hand = self._samples[side + '_hand']
             if hand is None:
                 continue
-            forward = ((float(hand.pos[0]) - tx) * heading[0]
-                       + (float(hand.pos[1]) - ty) * heading[1])
+            forward = (hand.p[0] - tx) * heading[0] + (hand.p[1] - ty) * heading[1]
             out['extension_' + side] = (smoothstep(c.extension_min, c.extension_max, forward)
-                                        * self.freshness(side + '_hand', now) * f_torso)
+                                        * fresh[side] * f_torso)
         return out

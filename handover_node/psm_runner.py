@@ -348,8 +348,8 @@ class HandoverPSM:
         cues, bias, greed, changed = self._inputs(now)
         if changed:
             self._bias_matrix[self._succ, self._pred] = bias
-            self.psm.set_edge_bias(bias)  # = set_bias(self._bias_matrix), without the matrix
-            self.psm.set_greediness(greed)
+            # = set_bias(self._bias_matrix) and set_greediness(greed), without the matrix
+            self.psm.set_inputs(bias, greed)
         dt = min(float(dt), self.max_dt)
         psm = self.psm
         if dt > 0.0:

@@ -193,6 +193,45 @@ class Kernel:
         self._measure_b()
         self._kappa()
 
+    def set_inputs(self, b: np.ndarray, g: np.ndarray) -> None:
+        """Set the bias (per edge) and greediness targets together.
+
+        Leaves the state that :meth:`set_bias` followed by :meth:`set_greediness` leaves; the
+        scalar kernel compares and measures the few values as Python floats.
+        """
+        if not self.scalar:
+            self.set_bias(b)
+            self.set_greediness(g)
+            return
+        b_list = b.tolist()
+        g_list = g.tolist()
+        self.b_target = np.array(b_list)
+        self.g_target = np.array(g_list)
+        if self.tau <= 0.0:
+            self.b = self.b_target.copy()
+            self._rebuild_bias()
+            self.g = self.g_target.copy()
+            self._rebuild_coupling()
+        g_now = self.g.tolist()
+        b_now = self.b.tolist()
+        self._g_eq = g_now == g_list
+        self._b_eq = b_now == b_list
+        self.filtering = self.tau > 0.0 and not (self._g_eq and self._b_eq)
+        self._gt_list = g_list
+        self._gt_abs = max(map(abs, g_list))
+        self._g_abs = max(map(abs, g_now))
+        self._g_tol = _CONVERGED * (1.0 + self._gt_abs)
+        self._bt_list = b_list
+        if b_list:
+            self._b_abs = max(map(abs, b_now))
+            self._bt_abs = max(map(abs, b_list))
+        else:
+            self._b_abs = self._bt_abs = 0.0
+        self._b_tol = _CONVERGED * (1.0 + self._bt_abs)
+        self._b_neg = any(v < 0.0 for v in b_now)
+        self._bt_neg = any(v < 0.0 for v in b_list)
+        self._kappa()
+
     def set_speed(self, speed_edges: np.ndarray, speed_states: np.ndarray) -> None:
         """Set the speed exponents A of transitions and states."""
         self.speed_e = speed_edges.astype(float).copy()

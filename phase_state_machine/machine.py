@@ -210,6 +210,34 @@ class PhaseStateMachine:
             self._hybrid.b_target = self._bias.copy()
         self._cache = {}
 
+    def set_inputs(self, bias: np.ndarray, greediness: np.ndarray) -> None:
+        """Set the biases per transition (edge order) and the greediness per state together.
+
+        The same as :meth:`set_edge_bias` and :meth:`set_greediness` with these vectors
+        (validated alike; an invalid input raises their errors), at less cost per call.
+        """
+        n, e = self._graph.n, self._graph.n_edges
+        b = np.array(bias, dtype=float)
+        g = np.array(greediness, dtype=float)
+        if b.shape != (e,) or g.shape != (n,):
+            self.set_edge_bias(bias)  # raises the shape error
+            self.set_greediness(greediness)
+            return
+        b_list, g_list = b.tolist(), g.tolist()
+        if not (all(map(math.isfinite, b_list)) and all(map(math.isfinite, g_list))
+                and max(map(abs, b_list), default=0.0) <= MAX_BIAS
+                and max(map(abs, g_list)) <= MAX_GREEDINESS):
+            self.set_edge_bias(b)  # raises the finiteness or magnitude error
+            self.set_greediness(g)
+            return
+        self._bias = b
+        self._greed = g
+        self._kernel.set_inputs(b, g)
+        if self._hybrid is not None:
+            self._hybrid.b_target = b.copy()
+            self._hybrid.g = g.copy()
+        self._cache = {}
+
     def set_greediness(self, greediness: Any) -> None:
         """Set the greediness ``g`` per state: ``{'b': 2.0}`` or a vector (n,)."""
         self._greed = check_magnitude(

@@ -111,7 +111,9 @@ def test_caches_equal_direct_formulas_while_filtering(seed, kind):
         greed[rng.random(n) < 0.3] = 1.0  # some entries stay at their value
         bias = rng.uniform(-1e-2, 3e-2, g.n_edges)
         bias[rng.random(g.n_edges) < 0.3] = 0.0
-        if round_ % 2:
+        if round_ == 4:
+            k.set_inputs(bias, greed)
+        elif round_ % 2:
             k.set_greediness(greed)
         else:
             k.set_bias(bias)

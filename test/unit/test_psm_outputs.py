@@ -102,25 +102,32 @@ def test_set_edge_bias_equals_set_bias_of_the_matrix():
     biases = [rng.uniform(-0.01, 0.05, g.n_edges) for _ in range(8)]
     greeds = [rng.uniform(-2.0, 8.0, g.n) for _ in range(8)]
     runs = []
-    for use_edges in (False, True):
+    for how in ('matrix', 'edges', 'inputs'):
         psm = PhaseStateMachine(g, PSMParams(alpha=8.0, filter_time_constant=0.02))
         xs = []
         for k in range(400):
             if k % 50 == 0:
-                b = biases[k // 50]
-                if use_edges:
+                b, gr = biases[k // 50], greeds[k // 50]
+                if how == 'inputs':
+                    psm.set_inputs(b, gr)
+                elif how == 'edges':
                     psm.set_edge_bias(b)
+                    psm.set_greediness(gr)
                 else:
                     m = np.zeros((g.n, g.n))
                     m[g.dst, g.src] = b
                     psm.set_bias(m)
-                psm.set_greediness(greeds[k // 50])
+                    psm.set_greediness(gr)
             psm.step(0.004)
-            xs.append(psm.x)
+            xs.append(np.concatenate([psm.x, psm.filtered_inputs[0], psm.filtered_inputs[1]]))
         runs.append(np.array(xs))
-    assert np.array_equal(runs[0], runs[1])
-    assert np.array_equal(psm.bias, biases[-1])
-    with pytest.raises(InputError):
-        psm.set_edge_bias(np.zeros(g.n_edges + 1))
-    with pytest.raises(InputError):
-        psm.set_edge_bias(np.full(g.n_edges, np.nan))
+    assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+    assert np.array_equal(psm.bias, biases[-1]) and np.array_equal(psm.greediness, greeds[-1])
+    ok_b, ok_g = np.zeros(g.n_edges), np.ones(g.n)
+    for bad_b, bad_g in ((np.zeros(g.n_edges + 1), ok_g), (np.full(g.n_edges, np.nan), ok_g),
+                         (np.full(g.n_edges, 2e3), ok_g), (ok_b, np.full(g.n, np.inf)),
+                         (ok_b, np.ones(g.n + 1))):
+        with pytest.raises(InputError):
+            psm.set_edge_bias(bad_b) if bad_g is ok_g else psm.set_greediness(bad_g)
+        with pytest.raises(InputError):
+            psm.set_inputs(bad_b, bad_g)
