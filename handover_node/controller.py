@@ -186,7 +186,7 @@ class HandoverController:
 
     @property
     def holding_object(self) -> bool:
-        """True from fingers held open wider than commanded (an object) until fully opened."""
+        """Tell whether an object is held (fingers held wider than commanded, not yet reopened)."""
         return self._object
 
     def _update_object(self) -> None:

@@ -31,12 +31,17 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+
+#: Arm and gripper commands: reliable, keep last 100 (400 ms at 250 Hz).
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE)
 
 __all__ = ['ControllerNodeConfig', 'HandoverControllerNode', 'TickTimes', 'main', 'INPUTS']
 
@@ -209,10 +214,13 @@ class HandoverControllerNode(Node):
         self._msg_arm = cc.make_command_msg(7, 'joints')
         self._msg_grip = cc.make_command_msg(1, 'fingers')
         self._msg_tcp = cc.make_tcp_pose(self.cfg.frame_id)
+        # Commands: reliable with a deep history, so a subscriber that stalls for a moment (a
+        # recorder under load) still gets every command; with depth 10 a 40 ms stall lost some,
+        # and the recorded stream then showed jumps that never were commanded.
         self.pub_arm = self.create_publisher(Float64MultiArray, self.cfg.arm_command_topic,
-                                             RELIABLE_QOS)
+                                             COMMAND_QOS)
         self.pub_grip = self.create_publisher(Float64MultiArray,
-                                              self.cfg.gripper_command_topic, RELIABLE_QOS)
+                                              self.cfg.gripper_command_topic, COMMAND_QOS)
         self.pub_tcp = self.create_publisher(PoseStamped, self.cfg.tcp_pose_topic, RELIABLE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         sub = self.create_subscription
