@@ -43,7 +43,7 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 import psutil  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
@@ -52,6 +52,7 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from handover_node import conversions as conv  # noqa: E402
 from handover_node.cues import CUE_NAMES, CueEstimator  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
+from handover_node.spinning import init_without_signal_handlers, run_node  # noqa: E402
 from psm_tools.procs import NodeProcess  # noqa: E402
 
 
@@ -137,20 +138,10 @@ class BaselineNode(Node):
 
 def run_baseline_node(rate: float, executor_kind: str, style: str = 'current') -> int:
     """Run the baseline node until SIGINT/SIGTERM (same executor loop as psm_node)."""
-    rclpy.init()
+    init_without_signal_handlers()  # started and stopped exactly as psm_node
     node = BaselineNode(rate, style)
     executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(node, executor)
 
 
 class Driver:

@@ -96,7 +96,8 @@ def _row(m: dict) -> dict:
             'min_margin_rad': m['min_position_margin_rad']}
 
 
-def _fmt(v) -> str:
+def format_cell(v) -> str:
+    """Format a table cell: – for None, never for inf, 3 significant digits from 100."""
     if v is None:
         return '–'
     if isinstance(v, float):
@@ -111,7 +112,7 @@ def suite_table(metrics: Sequence[dict]) -> str:
     rows = [_row(m) for m in metrics]
     lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
     for r in rows:
-        lines.append('| ' + ' | '.join(_fmt(r[c]) for c in COLUMNS) + ' |')
+        lines.append('| ' + ' | '.join(format_cell(r[c]) for c in COLUMNS) + ' |')
     return '\n'.join(lines)
 
 
@@ -135,7 +136,8 @@ def run_suite(directory: str, out: pathlib.Path, jobs: int, behaviours=BEHAVIOUR
         for k, (metrics, result) in enumerate(pool.map(_suite_job, work), 1):
             results[(metrics['scenario'], metrics['behaviour'])] = (metrics, result)
             print(f'[{k}/{len(work)}] {metrics["scenario"]:24s} {metrics["behaviour"]}: '
-                  f'{metrics["outcome"]:7s} handover at {_fmt(metrics["handover_time_s"])} s '
+                  f'{metrics["outcome"]:7s} handover at '
+                  f'{format_cell(metrics["handover_time_s"])} s '
                   f'(rtf {metrics["real_time_factor"]})', file=sys.stderr, flush=True)
     metrics = [results[(m, b)][0] for m, b in sorted(results)]
     for m in metrics:

@@ -27,6 +27,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
+from psm_tools.evaluate import format_cell
+
 __all__ = ['switch_scenario', 'glance_scenario', 'run_sweep', 'main']
 
 #: When the first offer is made: the left hand is half out (extension cue 0.5) at this time.
@@ -98,14 +100,6 @@ def _job(args) -> dict:
             'max_limit_ratio': max(m['limit_ratio'].values())}
 
 
-def _fmt(v) -> str:
-    if v is None:
-        return '–'
-    if isinstance(v, float):
-        return 'never' if math.isinf(v) else f'{v:.2f}'
-    return str(v)
-
-
 def sweep_table(rows: Sequence[dict]) -> str:
     """Return the markdown table of the sweep, with the PSM/FSM ratios per delay."""
     lines = ['| family | delay (s) | reaction psm / fsm (s) | ratio | '
@@ -120,8 +114,9 @@ def sweep_table(rows: Sequence[dict]) -> str:
             ratio = f'{rf / rp:.1f}x' if rp and rf is not None and math.isfinite(rf) else '–'
             dp, df = p['handover_duration_s'], f['handover_duration_s']
             shorter = f'{1 - dp / df:.0%}' if dp is not None and df else '–'
-            lines.append(f'| {family} | {delay:g} | {_fmt(rp)} / {_fmt(rf)} | {ratio} | '
-                         f'{_fmt(dp)} / {_fmt(df)} | {shorter} | {p["outcome"]} / '
+            lines.append(f'| {family} | {delay:g} | {format_cell(rp)} / {format_cell(rf)} | '
+                         f'{ratio} | {format_cell(dp)} / {format_cell(df)} | {shorter} | '
+                         f'{p["outcome"]} / '
                          f'{f["outcome"]} |')
     return '\n'.join(lines)
 
@@ -173,8 +168,9 @@ def run_sweep(out: pathlib.Path, delays: Sequence[float] = DEFAULT_DELAYS, jobs:
             rows.append(row)
             print(f'[{k}/{len(work)}] {row["family"]} delay {row["delay_s"]:g} s '
                   f'{row["behaviour"]}: {row["outcome"]}, '
-                  f'reaction {_fmt(row["reaction_change_s"])} s, '
-                  f'duration {_fmt(row["handover_duration_s"])} s', file=sys.stderr, flush=True)
+                  f'reaction {format_cell(row["reaction_change_s"])} s, '
+                  f'duration {format_cell(row["handover_duration_s"])} s', file=sys.stderr,
+                  flush=True)
     out.mkdir(parents=True, exist_ok=True)
     with open(out / 'sweep.csv', 'w', newline='') as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
