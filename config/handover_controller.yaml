@@ -15,3 +15,4 @@ handover_controller:
     joint_state_timeout: 0.1        # s, older /joint_states: decelerate to a hold
     hand_timeout: 0.5               # s, older hand pose: dropped as a target (default offer)
     diagnostics_period: 1.0         # s, wall time
+    executor: events                # events (rclpy EventsExecutor, less CPU) | single

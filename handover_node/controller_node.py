@@ -26,10 +26,12 @@ from handover_node.motion_config import default_config_path, MotionConfig
 from handover_node.motion_library import MotionLibrary
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.spinning import init_without_signal_handlers, run_node
+from handover_node.ticking import Ticker
 
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -67,6 +69,7 @@ class ControllerNodeConfig:
     use_named_velocity: bool = False
     tcp_pose_rate: float = 50.0
     diagnostics_period: float = 1.0
+    executor: str = 'events'
 
     def __post_init__(self) -> None:
         """Validate rates, timeouts and names (errors name the parameter)."""
@@ -79,6 +82,9 @@ class ControllerNodeConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f'parameter {name}: expected a finite number > 0 s, got {v!r}')
+        if self.executor not in ('events', 'single'):
+            raise ValueError("parameter executor: expected 'events' or 'single', got "
+                             f'{self.executor!r}')
         for name in ('arm_command_topic', 'gripper_command_topic', 'tcp_pose_topic', 'frame_id'):
             if not getattr(self, name):
                 raise ValueError(f'parameter {name}: expected a non-empty string')
@@ -129,7 +135,7 @@ class HandoverControllerNode(Node):
     Parameters (ROS): ``rate`` (Hz), ``motion_config`` (path, '' = package config/motion.yaml),
     ``arm_command_topic``, ``gripper_command_topic``, ``tcp_pose_topic``, ``frame_id`` (accepted
     frame of the hands, frame of the TCP pose), ``use_named_velocity``, ``diagnostics_period``
-    (s, wall time): read-only. ``psm_timeout``, ``joint_state_timeout``, ``hand_timeout`` (s):
+    (s, wall time), ``executor`` ('events' | 'single'): read-only. ``psm_timeout``, ``joint_state_timeout``, ``hand_timeout`` (s):
     changeable at run time.
 
     Subscriptions: ``/psm/graph`` (String JSON, transient local), ``/psm/activations``,
@@ -172,6 +178,9 @@ class HandoverControllerNode(Node):
             'diagnostics_period': self._declare('diagnostics_period', d.diagnostics_period,
                                                 '/diagnostics period (s, wall time)', ro,
                                                 _frange(0.05, 60.0)),
+            'executor': self._declare('executor', d.executor,
+                                      "'events' (rclpy EventsExecutor, less CPU) or 'single' "
+                                      '(SingleThreadedExecutor)', ro),
         }
         for name, text in (('psm_timeout', 'Lambda/Phi older than this: hold (s)'),
                            ('joint_state_timeout', 'Joint states older than this: hold (s)'),
@@ -239,7 +248,8 @@ class HandoverControllerNode(Node):
                 SENSOR_QOS),
             sub(JointState, '/psm/cues', self._on_cues, RELIABLE_QOS),
         ]
-        self.timer = self.create_timer(self.period, self._on_tick)
+        # a timer on wall time; on /clock a jump callback, so the EventsExecutor works there too
+        self.ticker = Ticker(self, self.period, self._on_tick)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_wall = time.monotonic()
         self._diag_ticks = 0
@@ -512,7 +522,7 @@ def main(args: Optional[list] = None) -> int:
         print(f'handover_controller: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor() if node.cfg.executor == 'events' else SingleThreadedExecutor()
     return run_node(node, executor)
 
 

@@ -20,6 +20,7 @@ from handover_node.psm_runner import (BEHAVIOURS, ConfigError, HandoverPSM,
                                       default_handover_file, load_handover_config)
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.spinning import init_without_signal_handlers, run_node
+from handover_node.ticking import Ticker
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -163,7 +164,8 @@ class PSMNode(Node):
         self._diag_ticks = 0
         self._last_now: Optional[float] = None
         self.period = 1.0 / self.rate
-        self.timer = self.create_timer(self.period, self._on_tick)
+        # a timer on wall time; on /clock a jump callback, so the EventsExecutor works there too
+        self.ticker = Ticker(self, self.period, self._on_tick)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_wall = time.monotonic()
         self.diag_timer = self.create_timer(diag_period, self._on_diagnostics,
@@ -308,16 +310,7 @@ def main(args: Optional[list] = None) -> int:
         print(f'psm_node: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
-    kind = node.executor_kind
-    if kind == 'events' and node.get_parameter('use_sim_time').value:
-        # rclpy 7.1's EventsExecutor never fires timers of a clock driven by /clock
-        node.get_logger().info("use_sim_time: executor 'single' (EventsExecutor timers do not "
-                               'follow /clock)')
-        kind = 'single'
-    if kind == 'events':
-        executor = EventsExecutor()
-    else:
-        executor = SingleThreadedExecutor()
+    executor = EventsExecutor() if node.executor_kind == 'events' else SingleThreadedExecutor()
     return run_node(node, executor)
 
 
