@@ -70,6 +70,7 @@ class ControllerNodeConfig:
     tcp_pose_rate: float = 50.0
     diagnostics_period: float = 1.0
     executor: str = 'events'
+    wait_for_psm: bool = True
 
     def __post_init__(self) -> None:
         """Validate rates, timeouts and names (errors name the parameter)."""
@@ -135,8 +136,9 @@ class HandoverControllerNode(Node):
     Parameters (ROS): ``rate`` (Hz), ``motion_config`` (path, '' = package config/motion.yaml),
     ``arm_command_topic``, ``gripper_command_topic``, ``tcp_pose_topic``, ``frame_id`` (accepted
     frame of the hands, frame of the TCP pose), ``use_named_velocity``, ``diagnostics_period``
-    (s, wall time), ``executor`` ('events' | 'single'): read-only. ``psm_timeout``, ``joint_state_timeout``, ``hand_timeout`` (s):
-    changeable at run time.
+    (s, wall time), ``executor`` ('events' | 'single'), ``wait_for_psm`` (on ``/clock``, a due
+    tick waits for the Λ/Φ of that instant, at most until the next ``/clock``): read-only.
+    ``psm_timeout``, ``joint_state_timeout``, ``hand_timeout`` (s): changeable at run time.
 
     Subscriptions: ``/psm/graph`` (String JSON, transient local), ``/psm/activations``,
     ``/psm/phases`` (Float64MultiArray n x n), ``/psm/named`` (JointState, dΦ/dt as velocity),
@@ -178,6 +180,10 @@ class HandoverControllerNode(Node):
             'diagnostics_period': self._declare('diagnostics_period', d.diagnostics_period,
                                                 '/diagnostics period (s, wall time)', ro,
                                                 _frange(0.05, 60.0)),
+            'wait_for_psm': self._declare(
+                'wait_for_psm', d.wait_for_psm,
+                'On /clock: a due tick waits for the /psm/activations and /psm/phases of that '
+                'instant (at most until the next /clock), so it uses them one period sooner', ro),
             'executor': self._declare('executor', d.executor,
                                       "'events' (rclpy EventsExecutor, less CPU) or 'single' "
                                       '(SingleThreadedExecutor)', ro),
@@ -249,7 +255,9 @@ class HandoverControllerNode(Node):
             sub(JointState, '/psm/cues', self._on_cues, RELIABLE_QOS),
         ]
         # a timer on wall time; on /clock a jump callback, so the EventsExecutor works there too
-        self.ticker = Ticker(self, self.period, self._on_tick)
+        self._fresh: set = set()   # Λ/Φ topics received since the last tick
+        self.ticker = Ticker(self, self.period, self._on_tick,
+                             wait_for_inputs=self.cfg.wait_for_psm)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_wall = time.monotonic()
         self._diag_ticks = 0
@@ -340,6 +348,10 @@ class HandoverControllerNode(Node):
                 self._difference_phases(m, now)
             self._phi = m
         self._arrival[which] = now
+        fresh = self._fresh
+        fresh.add(which)
+        if len(fresh) == 2:
+            self.ticker.inputs_ready()
 
     def _difference_phases(self, phi: np.ndarray, now: float) -> None:
         """Estimate dΦ/dt from the previous Φ message (sim time steps are exact)."""
@@ -416,6 +428,7 @@ class HandoverControllerNode(Node):
     def _on_tick(self) -> None:
         """Run one core tick (or hold) and publish the arm, gripper and TCP outputs."""
         start = time.perf_counter()
+        self._fresh.clear()
         if self._q is None or not self.context.ok():
             return
         stamp = self.get_clock().now()
@@ -500,6 +513,11 @@ class HandoverControllerNode(Node):
         values['ticks'] = self.ticks
         values['tick.rate'] = f'{self._diag_ticks / window:.1f}'
         values['tick.overruns'] = self.overruns
+        values['tick.mode'] = self.ticker.mode + (' (waits for Lambda/Phi)'
+                                                  if self.ticker.wait_for_inputs else '')
+        if self.ticker.wait_for_inputs:
+            values['tick.on_inputs'] = self.ticker.on_inputs
+            values['tick.late'] = self.ticker.late
         self._diag_ticks = 0
         if self.graph_error:
             level, message = DiagnosticStatus.ERROR, f'graph rejected: {self.graph_error}'

@@ -122,3 +122,45 @@ def test_ticker_is_a_timer_on_wall_time(ros):
     finally:
         executor.shutdown()
         node.destroy_node()
+
+
+def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
+    node = rclpy.create_node('ticker_wait_test',
+                             parameter_overrides=[Parameter('use_sim_time', value=True)])
+    source = rclpy.create_node('clock_source_wait')
+    pub = source.create_publisher(Clock, '/clock', QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    ticks = []
+    ticker = Ticker(node, 0.004, lambda: ticks.append(node.get_clock().now().nanoseconds),
+                    wait_for_inputs=True)
+    executor = EventsExecutor()
+    executor.add_node(node)
+
+    def step(ns: int) -> None:
+        _publish_clock(pub, ns)
+        end = time.monotonic() + 0.5
+        while node.get_clock().now().nanoseconds != ns and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.005)
+        assert node.get_clock().now().nanoseconds == ns
+
+    try:
+        deadline = time.monotonic() + 10.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        step(40 * MS)
+        assert ticks == []                      # held: the inputs of 40 ms have not come
+        ticker.inputs_ready()
+        assert ticks == [40 * MS]               # ran on them, at 40 ms
+        ticker.inputs_ready()                   # inputs before the step: the tick runs at once
+        step(44 * MS)
+        assert ticks == [40 * MS, 44 * MS]
+        step(48 * MS)                           # no inputs: held ...
+        assert len(ticks) == 2
+        step(52 * MS)                           # ... and run late at the next step
+        assert ticks[2] == 52 * MS and ticker.late == 1 and ticker.on_inputs == 2
+        ticker.inputs_ready()                   # the 52 ms tick, held in turn, runs on inputs
+        assert ticks[3:] == [52 * MS] and ticker.on_inputs == 3
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        source.destroy_node()
