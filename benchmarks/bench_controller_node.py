@@ -6,10 +6,12 @@ circle at 30 Hz; Λ mixes ``holding->offer_left`` at an oscillating phase with t
 goal, so every tick mixes two components and the offer is re-conditioned on the moving hand).
 It measures the CPU share (psutil, % of one core) of the node subprocess, and reads the node's
 per-tick compute p50/p99 from /diagnostics. The baseline, in the same run and with the same
-stream, is an idle rclpy node (``--baseline-node``) with the same subscriptions and a timer at
-the same rate publishing a constant command. Markdown table to stdout.
+stream, is an idle rclpy node (``--baseline-node``) with the same subscriptions, the same
+executor and a timer at the same rate publishing a constant command. ``--executor`` picks the
+executor of both (``events``, the node's default, or ``single``). Markdown table to stdout.
 
-Run: ``ROS_DOMAIN_ID=25 .venv/bin/python benchmarks/bench_controller_node.py [--duration 10]``.
+Run: ``ROS_DOMAIN_ID=25 .venv/bin/python benchmarks/bench_controller_node.py [--duration 10]
+[--executor events|single]``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
@@ -42,6 +45,7 @@ from handover_node import controller_conversions as cc  # noqa: E402
 from handover_node import conversions as conv  # noqa: E402
 from handover_node.kinematics import Q_HOME  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
+from handover_node.spinning import init_without_signal_handlers, run_node  # noqa: E402
 from psm_tools.procs import NodeProcess  # noqa: E402
 from psm_tools.waiting import wait_for  # noqa: E402
 
@@ -86,18 +90,15 @@ class BaselineNode(Node):
         self.pub_grip.publish(self._grip)
 
 
-def run_baseline(rate: float) -> int:
-    """Spin the baseline node until SIGINT/SIGTERM."""
-    rclpy.init()
+def run_baseline(rate: float, executor_kind: str) -> int:
+    """Spin the baseline node until SIGINT/SIGTERM on the executor the controller would use."""
+    init_without_signal_handlers()
     node = BaselineNode(rate)
+    executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+        return run_node(node, executor)
+    except ExternalShutdownException:
+        return 0
 
 
 class Streamer:
@@ -252,22 +253,25 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--duration', type=float, default=10.0, help='measurement window (s)')
     ap.add_argument('--warmup', type=float, default=3.0, help='settling before measuring (s)')
     ap.add_argument('--rate', type=float, default=250.0, help='command and stream rate (Hz)')
+    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+                    help='executor of the node and of the baseline (default: events)')
     ap.add_argument('--baseline-node', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.baseline_node:
-        return run_baseline(args.rate)
+        return run_baseline(args.rate, args.executor)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     base_cmd = [sys.executable, str(pathlib.Path(__file__).resolve()), '--baseline-node',
-                '--rate', str(args.rate)]
+                '--rate', str(args.rate), '--executor', args.executor]
     ctl_cmd = [sys.executable, '-m', 'handover_node.controller_node', '--ros-args',
-               '-p', f'rate:={float(args.rate)}']
+               '-p', f'rate:={float(args.rate)}', '-p', f'executor:={args.executor}']
     base = measure('baseline', base_cmd, 'controller_baseline: ', args.rate, args.duration,
                    args.warmup)
     ctl = measure('handover_controller', ctl_cmd, 'handover_controller: .* Hz on', args.rate,
                   args.duration, args.warmup)
     ratio = ctl['cpu_percent'] / base['cpu_percent'] if base['cpu_percent'] > 0 else math.inf
     print(f'## handover_controller node at {args.rate:g} Hz '
-          f'({args.duration:g} s window, {os.cpu_count()} cores, load-sensitive)\n')
+          f'({args.duration:g} s window, {args.executor} executor, {os.cpu_count()} cores, '
+          'load-sensitive)\n')
     print('| node | CPU (% of one core) | commands/s received | core tick p50 / p99 (ms, '
           'wall) | core tick p50 / p99 (ms, thread CPU) | whole callback p50 / p99 (ms, wall) |')
     print('|---|---|---|---|---|---|')

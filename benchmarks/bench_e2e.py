@@ -8,21 +8,23 @@ it.
 simulated time; this script plays the person itself (30 Hz, like a skeleton tracker) and listens
 to `/arm_controller/commands`.
 
-Each trial starts from rest: the command stream is still (every command of the last 0.5 s equal
-to within 1e-12 rad; the PSM and the limit filter settle exponentially, so this takes some
-seconds). Where it does not get that still within 15 s (resting at the end of an offer), a rest
-to within 1e-9 rad is accepted and the thresholds below it are raised to ten times that floor.
-Then one pose message changes a cue, and the latency is the receive time of a command minus the
-publish time of that message (wall clock, same host), for four thresholds on the command's
-deviation from the resting one:
+Each trial starts from rest: the command stream is still. Best is an exact rest, every command of
+the last 0.5 s equal bit for bit: the PSM and the limit filter settle exponentially, and once the
+fading activations weigh less than a rounding step of the joint angles, the commands stop
+changing at all. Where that does not happen within 10 s, a rest to within 1e-12 rad (then 1e-9)
+is accepted and the thresholds below are raised to ten times that floor. Then one pose message
+changes a cue, and the latency is the receive time of a message minus the publish time of that
+pose message (wall clock, same host):
 
-- `Λ changes`: the psm_node stage, the first `/psm/activations` message that differs from the
-  last one before the cue.
-- `first differing command` (> 1e-11 rad, ten times the rest tolerance): the first command
-  computed from the changed cue. The PSM responds to a cue continuously: its first tick after
-  the cue already moves Λ (by ~3e-4 for a hand coming out), and the mixer's λ² weighting turns
-  that into a pull of nanoradians or less. This is the causal latency that the issue's target
-  (two control periods plus DDS latency, < 15 ms at 250 Hz) is about.
+- `psm_node tick`: the psm_node stage, the first `/psm/cues` message whose values differ from
+  those before the cue (cues of resting poses are constant bit for bit). It is published in the
+  same tick as, and just after, the `/psm/activations` and `/psm/phases` that used the pose.
+- `first differing command` (from an exact rest: any bit; else > ten times the floor): the first
+  command computed from the changed cue. The PSM responds to a cue continuously: its first tick
+  after the cue already moves Λ, and the mixer's λ² weighting turns that into a pull of
+  1e-15 rad or less. This is the causal latency that the issue's target (two control periods plus
+  DDS latency, < 15 ms at 250 Hz) is about; the control trials show that a resting stream never
+  changes by itself.
 - `> 1 nrad`, `> 0.1 mrad` and `> 1 mrad`: when that motion grows. This is set by the PSM's
   dynamics (a transition leaves its saddle smoothly; B and g are low-passed by 50 ms), by the
   mixer and by the jerk-limited controller, not by the plumbing.
@@ -34,6 +36,14 @@ itself: a false detection there would make the first row meaningless.
   message turns the person to face the robot with the left hand out.
 - `turn away`: the robot rests at the end of an offer (the hand is out of reach, so it waits
   there without releasing); one message turns the person away.
+
+The person stands 1.7 m from the robot base, where an extended hand is out of the arm's reach.
+The turn-away trials are skipped (and reported as such) because the offer never comes to rest
+with this mapping: at partial readiness (0.39 at 1.7 m) it biases both the offer and the retreat
+from it, so the arm cycles between them; at full readiness (tried with
+`cues.ready_distance_near:=1.8`) the offer state is a saddle towards `home` (its successors
+have the plain greediness 1), so after about 8 s the PSM leaves the offer for `home` without a
+contact. The evaluation suite measures the turn-away reaction in lock step instead.
 
 The baseline row is the bare DDS round trip measured in the same run: a pose echoed back by a
 relay node.
@@ -60,18 +70,21 @@ import rclpy  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from psm_tools.bringup import config_dir, unpause_sim  # noqa: E402
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E402
 from sim_bridge.human import hand_position, yaw_to_quat_xyzw  # noqa: E402
 
-#: rad: deviation thresholds from the resting command: the first differing command (ten times
-#: the rest tolerance, far above float rounding of ~1e-16 rad), 1 nrad, 0.1 mrad and 1 mrad
-THRESHOLDS = {'first differing command': 1e-11, '> 1 nrad': 1e-9, '> 0.1 mrad': 1e-4,
+#: rad: deviation thresholds from the resting command: the first differing command (any bit from
+#: an exact rest, else ten times the rest floor), 1 nrad, 0.1 mrad and 1 mrad
+THRESHOLDS = {'first differing command': 0.0, '> 1 nrad': 1e-9, '> 0.1 mrad': 1e-4,
               '> 1 mrad': 1e-3}
-#: rad: the command stream counts as at rest when it varies by less than this over 0.5 s
-REST = 1e-12
+#: rad: rest floors tried in turn: the command stream varies by at most this over 0.5 s
+REST_FLOORS = (0.0, 1e-12, 1e-9)
+#: the psm_node stage's key in the results
+PSM_STAGE = 'psm_node tick'
 SENSOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -87,12 +100,12 @@ class Person:
         self.pubs = {p: node.create_publisher(PoseStamped, f'/human/{p}', SENSOR)
                      for p in ('torso', 'left_hand', 'right_hand')}
         self.commands: list[tuple[float, np.ndarray]] = []
-        self.lams: list[tuple[float, np.ndarray]] = []
+        self.cues: list[tuple[float, np.ndarray]] = []
         node.create_subscription(Float64MultiArray, '/arm_controller/commands',
                                  self._on_command, RELIABLE)
-        node.create_subscription(Float64MultiArray, '/psm/activations',
-                                 lambda m: self.lams.append((time.perf_counter(),
-                                                             np.array(m.data))), RELIABLE)
+        node.create_subscription(JointState, '/psm/cues',
+                                 lambda m: self.cues.append((time.perf_counter(),
+                                                             np.array(m.position))), RELIABLE)
         self.x, self.yaw, self.left = 1.1, 0.0, 0.0
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -129,13 +142,13 @@ def _spin_for(executor, person: Person, seconds: float, period: float = 1 / 30) 
 
 
 def _still(person: Person, tol: float, window: float = 0.5) -> bool:
-    """Return True when the commands varied by less than `tol` (rad) over the last `window` s."""
+    """Return True when the commands varied by at most `tol` (rad) over the last `window` s."""
     now = time.perf_counter()
     recent = [q for t, q in person.commands if now - t < window]
-    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) < tol
+    return len(recent) > 20 and np.max(np.ptp(np.array(recent), axis=0)) <= tol
 
 
-def _wait_still(executor, person: Person, timeout: float, tol: float = REST) -> bool:
+def _wait_still(executor, person: Person, timeout: float, tol: float = 0.0) -> bool:
     end = time.perf_counter() + timeout
     while time.perf_counter() < end:
         _spin_for(executor, person, 0.2)
@@ -145,31 +158,30 @@ def _wait_still(executor, person: Person, timeout: float, tol: float = REST) -> 
 
 
 def _wait_rest(executor, person: Person, timeout: float):
-    """Wait for rest; return the variation floor reached (REST, else 1e-9), None if neither."""
-    if _wait_still(executor, person, timeout / 2):
-        return REST
-    if _wait_still(executor, person, timeout / 2, tol=1e-9):
-        return 1e-9
+    """Wait for rest; return the first floor of REST_FLOORS reached (None: none in time)."""
+    for floor in REST_FLOORS:
+        if _wait_still(executor, person, timeout / len(REST_FLOORS), tol=floor):
+            return floor
     return None
 
 
-def _reaction(executor, person: Person, change, floor: float = REST,
+def _reaction(executor, person: Person, change, floor: float = 0.0,
               timeout: float = 2.0) -> dict:
     """Apply `change`, publish it; return the latency (s) per threshold (None: not within).
 
-    Thresholds below ten times the rest `floor` are raised to it. The key 'Λ changes' is the
-    psm_node stage: the first /psm/activations differing from the last one before the cue.
+    Thresholds below ten times the rest `floor` are raised to it. The key PSM_STAGE is the
+    psm_node stage: the first /psm/cues differing from the last one before the cue.
     """
     q_rest = person.commands[-1][1]
-    lam_rest = person.lams[-1][1] if person.lams else None
-    n_before, n_lam = len(person.commands), len(person.lams)
+    cue_rest = person.cues[-1][1] if person.cues else None
+    n_before, n_cue = len(person.commands), len(person.cues)
     change(person)
     t_pub = person.publish()
     end = t_pub + timeout
     next_pub = t_pub + 1 / 30
     limits = {name: max(th, 10.0 * floor) for name, th in THRESHOLDS.items()}
     found = {name: None for name in THRESHOLDS}
-    found['Λ changes'] = None
+    found[PSM_STAGE] = None
     checked = n_before
     while time.perf_counter() < end and any(v is None for v in found.values()):
         executor.spin_once(timeout_sec=0.0005)
@@ -179,11 +191,10 @@ def _reaction(executor, person: Person, change, floor: float = REST,
                 if found[name] is None and t > t_pub and dev > th:
                     found[name] = t - t_pub
         checked = len(person.commands)
-        if found['Λ changes'] is None and lam_rest is not None:
-            for t, lam in person.lams[n_lam:]:
-                if (t > t_pub and lam.shape == lam_rest.shape
-                        and float(np.max(np.abs(lam - lam_rest))) > 1e-12):
-                    found['Λ changes'] = t - t_pub
+        if found[PSM_STAGE] is None and cue_rest is not None:
+            for t, cue in person.cues[n_cue:]:
+                if t > t_pub and (cue.shape != cue_rest.shape or np.any(cue != cue_rest)):
+                    found[PSM_STAGE] = t - t_pub
                     break
         if time.perf_counter() >= next_pub:
             person.publish()
@@ -317,7 +328,7 @@ def main(argv=None) -> int:
     print('|---|---|---|---|---|---|---|')
     base50 = float(np.percentile(baseline, 50)) * 1e3 if baseline.size else math.nan
     for kind in ('hand out', 'turn away'):
-        for name in ('Λ changes', *THRESHOLDS):
+        for name in (PSM_STAGE, *THRESHOLDS):
             values = [r[name] for r in results[kind]]
             v = np.array([x for x in values if x is not None]) * 1e3
             missed = sum(x is None for x in values)
@@ -329,10 +340,12 @@ def main(argv=None) -> int:
                       f'{np.percentile(v, 50) / base50:.1f}x |')
     for kind, fl in floors.items():
         if fl:
+            counts = ', '.join(f'{"exact" if x == 0 else f"{x:.0e} rad"}: {fl.count(x)}'
+                               for x in sorted(set(fl)))
             print(f'| {kind}: rest floor (command variation over 0.5 s before the cue) | '
-                  f'{", ".join(f"{x:.0e}" for x in sorted(set(fl)))} rad | {len(fl)} | | | | |')
+                  f'{counts} | {len(fl)} | | | | |')
     control = results['no change (control)']
-    for name in THRESHOLDS:
+    for name in (PSM_STAGE, *THRESHOLDS):
         false = sum(r[name] is not None for r in control)
         print(f'| no change (control, 100 ms) | {name}: false detections | {len(control)} | '
               f'{false} of {len(control)} | | | |')
