@@ -17,7 +17,7 @@ graph:
 # phase_state_machine.PSMParams keyword arguments. alpha ~ 4/s: a transition takes ~1.2 s.
 psm:
   alpha: 4.0
-  filter_time_constant: 0.05
+  filter_time_constant: 0.02
   dt: 0.002
 
 # Speed exponents A (phase_state_machine set_speed), 'from->to' or state name -> exponent.
@@ -36,7 +36,7 @@ mapping:
     b_release: 0.3      # hand at the TCP while offering: release and retract
     b_abort: 0.2        # not ready after a completed reach: back to holding
     b_switch: 0.2       # the other hand out after a completed reach: back to holding
-    g_abort: -4.0       # not ready: reverse and balance (abort, keep the object)
+    g_abort: -5.0       # not ready: reverse and balance (abort, keep the object); the clip bound
     g_hesitant: 0.0     # ready, no hand out: halts, creeps on the bias (invites the person)
     g_decisive: 6.5     # this hand out, the other not
     g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
@@ -55,6 +55,9 @@ mapping:
       b_abort * (1 - readiness)
       + b_switch * readiness * extension_left * (1 - extension_right) * (1 - contact_right)
   greediness:
+    # home neutral (0) without a contact: an offer is a resting state (with the plain 1 it is a
+    # saddle towards home, and after ~8 s of waiting the machine left it for home untouched)
+    home: max(contact_left, contact_right)
     offer_left: >-
       g_abort * (1 - readiness)
       + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
@@ -82,6 +85,12 @@ handover:
   start_transitions: [home->at_object]
   count_phase: 0.5
   done_greediness: -1.0
+  # A release that has begun (a release transition dominant past this phase) keeps home's
+  # greediness at release_greediness until it ends: the gripper opens during the release, so it
+  # must not halt when the hand with the object leaves the gripper (mapping: home is neutral
+  # without a contact).
+  release_latch_phase: 0.05
+  release_greediness: 1.0
   # The discrete baseline (behaviour fsm) reads each cue as a condition, 1 at or above this and
   # 0 below, like a state machine's guards ("left hand out"). 0: it sees the graded cues and
   # commits at the first trace of a drive (its hair-trigger variant).

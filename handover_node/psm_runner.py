@@ -7,7 +7,13 @@ Stale perception needs no special path: a stale input fades the readiness to 0, 
 turns "not ready" into an abort (offer biases 0, negative greediness). The runner counts
 completed handovers (a release transition ``offer_* -> home`` dominant past ``count_phase``) and,
 after ``max_handovers``, forces the start biases to 0 and the greediness of their targets to
-``done_greediness`` (-1: any started departure reverses) so the robot stays home.
+``done_greediness`` (-1: any started departure reverses) so the robot stays home. A release
+that has begun (a release transition dominant past ``release_latch_phase``) holds the greediness
+of ``home`` at ``release_greediness`` (1, the plain channel) until it has settled in ``home``
+(activation 0.99), whatever the cues
+say: the mapping may keep ``home`` neutral without a contact, so that an offer waits, but the
+gripper opens during the release, so a release must not stop half-way when the person's hand
+(with the object) leaves the gripper.
 """
 
 from __future__ import annotations
@@ -60,6 +66,8 @@ class HandoverConfig:
     count_phase: float = 0.5
     done_greediness: float = -1.0
     fsm_cue_threshold: float = 0.5
+    release_latch_phase: float = 0.05
+    release_greediness: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate the types of the blocks; the graph and mapping are checked when built."""
@@ -85,6 +93,16 @@ class HandoverConfig:
                 or not 0.0 <= self.fsm_cue_threshold < 1.0):
             raise ConfigError('handover.fsm_cue_threshold: expected a number in [0, 1), got '
                               f'{self.fsm_cue_threshold!r}')
+        if (isinstance(self.release_latch_phase, bool)
+                or not isinstance(self.release_latch_phase, (int, float))
+                or not 0.0 <= self.release_latch_phase < 1.0):
+            raise ConfigError('handover.release_latch_phase: expected a number in [0, 1), got '
+                              f'{self.release_latch_phase!r}')
+        if (isinstance(self.release_greediness, bool)
+                or not isinstance(self.release_greediness, (int, float))
+                or not math.isfinite(self.release_greediness)):
+            raise ConfigError('handover.release_greediness: expected a finite number, got '
+                              f'{self.release_greediness!r}')
         for name in ('release_states', 'start_transitions'):
             value = getattr(self, name)
             if isinstance(value, str) or not all(isinstance(v, str) for v in value):
@@ -108,7 +126,8 @@ class HandoverConfig:
         if not isinstance(book, Mapping):
             raise ConfigError('handover: expected a mapping')
         allowed = {'max_handovers', 'home', 'release_states', 'start_transitions', 'count_phase',
-                   'done_greediness', 'fsm_cue_threshold'}
+                   'done_greediness', 'fsm_cue_threshold', 'release_latch_phase',
+                   'release_greediness'}
         for key in book:
             if key not in allowed:
                 raise ConfigError(f'handover.{key}: unknown key (known: '
@@ -279,6 +298,9 @@ class HandoverPSM:
         self._release_edges = {f'{s}->{config.home}': s for s in config.release_states
                                if f'{s}->{config.home}' in self.edge_names}
         self._counting = False
+        self._home_index = self.states.index(config.home)
+        #: a release has begun: home's greediness is held at release_greediness until it ends
+        self.release_latched = False
         self.handovers = 0
         self.last_handover: Optional[str] = None
         self.now: Optional[float] = None
@@ -326,11 +348,14 @@ class HandoverPSM:
             th = self._guard_threshold
             seen = {k: (1.0 if v >= th else 0.0) for k, v in cues.items()}
         done = self.handovers >= self.config.max_handovers
-        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done)
+        latched = self.release_latched
+        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done, latched)
         changed = key != self._inputs_key
         if changed:
             self._inputs_key = key
             bias, greed = self.mapping.evaluate(seen)
+            if latched:
+                greed[self._home_index] = self.config.release_greediness
             if done:
                 bias[self._start_edges] = 0.0
                 greed[self._start_targets] = self.config.done_greediness
@@ -383,12 +408,20 @@ class HandoverPSM:
             handovers=self.handovers, last_handover=self.last_handover, cells=cells[1])
 
     def _count(self, dominant: Sequence[Any]) -> None:
-        """Count a handover once per run of a dominant release transition past count_phase."""
-        kind, name, _, phase = dominant
+        """Count a handover once per run of a dominant release transition past count_phase.
+
+        Also latches a begun release (dominant past ``release_latch_phase``) until it has
+        settled in ``home`` (activation 0.99) or another transition or state dominates.
+        """
+        kind, name, act, phase = dominant
         if kind == 'transition' and name in self._release_edges:
+            if phase is not None and phase >= self.config.release_latch_phase:
+                self.release_latched = True
             if not self._counting and phase is not None and phase >= self.config.count_phase:
                 self._counting = True
                 self.handovers += 1
                 self.last_handover = self._release_edges[name]
         else:
             self._counting = False
+            if not (kind == 'state' and name == self.config.home and act < 0.99):
+                self.release_latched = False

@@ -86,9 +86,17 @@ def test_outputs_layout_and_decisions(node_and_harness):
     cues = h.last_cues()
     assert cues['readiness'] == pytest.approx(1.0) and cues['extension_left'] > 0.95
 
+    with h.lock:
+        n_before = len(h.state)
     h.person.left, h.person.right = 0.0, 1.0  # the person switches hands
-    assert wait_for(state_is(h, 'transition offer_left->holding'), 5.0), h.last_state()
     assert wait_for(state_is(h, 'state offer_right'), 10.0), h.last_state()
+    with h.lock:  # it withdrew to holding (never released on the old side)
+        since = [s.split(' activation')[0] for s in h.state[n_before:]]
+    seen = list(dict.fromkeys(since))
+    # either retreat: the retract edge, or the reach run backwards (g_wrong reverses it)
+    assert {'transition offer_left->holding', 'transition holding->offer_left'} & set(seen), seen
+    assert 'transition holding->offer_right' in seen, seen
+    assert not any(s.startswith('transition offer_left->home') for s in seen), seen
 
     assert wait_for(lambda: h.diagnostics, 3.0)
     diag = h.diagnostics[-1]

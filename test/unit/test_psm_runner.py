@@ -219,6 +219,42 @@ def test_contact_releases_and_goes_home_once():
     assert r.state('at_object')[k:].max() < 0.05  # stays home after max_handovers
 
 
+def test_offer_waits_without_contact():
+    """An offer the person does not take is a resting state: no release, no drift, for 30 s.
+
+    With home's plain greediness 1 the offer was a saddle towards home: after ~8 s of waiting
+    the machine left for home (a release) without any contact.
+    """
+    r = holding_run()
+    r.tcp = lambda t, psm: np.array([0.3, 0.0, 0.4])  # the TCP never reaches the hand
+    r.run(lambda t: person(left=1.0), 40.0)
+    k = np.searchsorted(r.times(), 12.0)
+    assert r.state('offer_left')[k:].min() > 0.99
+    assert r.edge('offer_left->home').max() < 1e-6
+    assert r.out[-1].handovers == 0 and not r.psm.release_latched
+
+
+def test_a_begun_release_completes_when_the_contact_ends():
+    """Contact starts the release; it completes (latched) although the hand left at once."""
+    r = holding_run()
+    r.run(lambda t: person(left=1.0), 11.0)
+    hand = hand_position(1.1, 0.0, math.pi, 1.0, 'left')
+    left_at = []
+
+    def tcp(t, psm):
+        """The hand is at the TCP until the release has begun, then gone."""
+        if psm.release_latched and not left_at:
+            left_at.append(t)
+        return np.array([0.3, 0.0, 0.4]) if left_at else hand + [0.0, 0.0, 0.05]
+    r.tcp = tcp
+    r.run(lambda t: person(left=1.0), 20.0)
+    assert left_at, 'the release never began'
+    k = np.searchsorted(r.times(), left_at[0])
+    assert r.out[k].handovers == 0                 # not yet counted when the contact ended
+    assert r.dominant() == 'home' and r.state('home')[-1] > 0.99
+    assert r.out[-1].handovers == 1 and not r.psm.release_latched
+
+
 def test_deterministic():
     """Two identical runs from scratch give identical outputs."""
     a = Run().run(lambda t: person(left=float(t > 4.0)), 9.0)
