@@ -26,7 +26,7 @@ pose message (wall clock, same host):
   DDS latency, < 15 ms at 250 Hz) is about; the control trials show that a resting stream never
   changes by itself.
 - `> 1 nrad`, `> 0.1 mrad` and `> 1 mrad`: when that motion grows. This is set by the PSM's
-  dynamics (a transition leaves its saddle smoothly; B and g are low-passed by 50 ms), by the
+  dynamics (a transition leaves its saddle smoothly; B and g are low-passed by 20 ms), by the
   mixer and by the jerk-limited controller, not by the plumbing.
 
 The control trials (no change at all, 100 ms) show whether a resting stream ever deviates by
@@ -37,13 +37,11 @@ itself: a false detection there would make the first row meaningless.
 - `turn away`: the robot rests at the end of an offer (the hand is out of reach, so it waits
   there without releasing); one message turns the person away.
 
-The person stands 1.7 m from the robot base, where an extended hand is out of the arm's reach.
-The turn-away trials are skipped (and reported as such) because the offer never comes to rest
-with this mapping: at partial readiness (0.39 at 1.7 m) it biases both the offer and the retreat
-from it, so the arm cycles between them; at full readiness (tried with
-`cues.ready_distance_near:=1.8`) the offer state is a saddle towards `home` (its successors
-have the plain greediness 1), so after about 8 s the PSM leaves the offer for `home` without a
-contact. The evaluation suite measures the turn-away reaction in lock step instead.
+The person stands 1.7 m from the robot base, where an extended hand is out of the arm's reach,
+so the robot offers and waits there without releasing. psm_node runs with
+`cues.ready_distance_near:=1.8` so that readiness is 1 there: at the default 1.3 m it would be
+0.39, and at partial readiness the mapping biases both the offer and the retreat from it, so the
+arm cycles between them and never rests at the end of the offer (a known limit, README).
 
 The baseline row is the bare DDS round trip measured in the same run: a pose echoed back by a
 relay node.
@@ -255,7 +253,8 @@ def main(argv=None) -> int:
                                       str(cfg / 'sim_bridge.yaml'), '-p', 'start_paused:=true'),
                     name='sim_bridge'),
         NodeProcess(python_module_cmd('handover_node.psm_node', '--ros-args', '--params-file',
-                                      str(cfg / 'psm_node.yaml'), '-p', 'use_sim_time:=true'),
+                                      str(cfg / 'psm_node.yaml'), '-p', 'use_sim_time:=true',
+                                      '-p', 'cues.ready_distance_near:=1.8'),
                     name='psm_node'),
         NodeProcess(python_module_cmd('handover_node.controller_node', '--ros-args',
                                       '--params-file', str(cfg / 'handover_controller.yaml'),
