@@ -1,20 +1,29 @@
 #!/usr/bin/env python3
 """Benchmark psm_node: pose-to-output latency and CPU share at 250 Hz, against a bare baseline.
 
-Latency: the driver publishes a person at 30 Hz and every ``--toggle`` seconds steps the left
+Two latencies. *In the node* (the issue's definition: from a pose message arriving to the first
+Lambda/Phi publication that used it): psm_node stamps each body pose as its callback takes it and
+measures to the publication of ``/psm/phases`` of the next tick, and reports p50/p99/max per
+``/diagnostics`` window (``latency.pose_to_output_*``); the table gives the median of the
+windows' p50 and p99 and the largest max, over every pose of the streaming window.
+
+*At the driver* (an upper bound with two DDS hops and the driver's executor on top): the driver
+publishes a person at 30 Hz and every ``--toggle`` seconds steps the left
 hand between down (extension cue 0) and fully out (cue 1). The first ``/psm/cues`` message whose
 ``extension_left`` shows the new value identifies the tick that used the pose; the latency is the
 arrival time, at the driver, of the ``/psm/named`` message (stamped Lambda/Phi) of that same tick
 (same header stamp) minus the time the pose was published. ``/psm/activations`` and
 ``/psm/phases`` of the tick are published just before ``/psm/named``, so this bounds their latency
 too. Both clocks are the driver's ``time.monotonic()``: the figure includes DDS delivery both ways,
-the wait for the next tick (uniform in one period) and the driver's own executor delay.
+the wait for the next tick (uniform in one period) and the driver's own executor delay (an
+EventsExecutor, the cheaper of rclpy's two).
 
 CPU: ``psutil`` CPU percent of the node process (of one core) over the streaming window.
 
 Baseline, in the same run: a bare rclpy node (``--baseline-node``) with the same subscriptions,
 the same executor, the same timer rate and the same five publications per tick (cues from the
-same CueEstimator), but no mapping and no phase-state machine. By default
+same CueEstimator) and the same in-node latency figures on ``/diagnostics``, but no mapping and
+no phase-state machine. By default
 (``--baseline-style current``) it does its I/O as psm_node does: messages kept serialized
 (``conversions.SerializedMessage``) and the clock read by ``conversions.clock_now_ns``;
 ``--baseline-style previous`` fills and publishes message objects and reads rclpy ``Time``
@@ -46,6 +55,7 @@ import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
@@ -53,6 +63,7 @@ from handover_node import conversions as conv  # noqa: E402
 from handover_node.cues import CUE_NAMES, CueEstimator  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
 from handover_node.spinning import init_without_signal_handlers, run_node  # noqa: E402
+from handover_node.timing import TickTimes  # noqa: E402
 from psm_tools.procs import NodeProcess  # noqa: E402
 
 
@@ -91,11 +102,38 @@ class BaselineNode(Node):
         self.eye = np.eye(self.n)
         self.zero = np.zeros((self.n, self.n))
         self.buf = np.zeros((3, 13))
+        self.arrivals: List[float] = []
+        self.latency = TickTimes()
+        self.p_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.create_timer(1.0 / rate, self._tick)
+        self.create_timer(1.0, self._diagnostics)
         self.get_logger().info('psm_node: baseline')
+
+    def _diagnostics(self) -> None:
+        """Publish the in-node latency figures under psm_node's keys."""
+        p50, p99, worst = self.latency.percentiles_ms((50.0, 99.0, 100.0))
+        values = {'latency.pose_to_output_p50_ms': f'{p50:.3f}',
+                  'latency.pose_to_output_p99_ms': f'{p99:.3f}',
+                  'latency.pose_to_output_max_ms': f'{worst:.3f}',
+                  'latency.samples': self.latency.count}
+        self.latency.clear()
+        level = DiagnosticStatus.OK
+        level = level[0] if isinstance(level, bytes) else int(level)
+        self.p_diag.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
+                                                 'psm_node: inputs and timing', self.get_name(),
+                                                 level, 'ok', values))
+
+    def _published(self) -> None:
+        """Record the latency of the poses this tick used (after its Lambda/Phi went out)."""
+        if self.arrivals:
+            t = time.perf_counter()
+            for a in self.arrivals:
+                self.latency.add(t - a)
+            self.arrivals.clear()
 
     def _on_pose(self, which: str, msg) -> None:
         """Store the pose in the cue estimator."""
+        self.arrivals.append(time.perf_counter())
         pos, quat, _, frame = conv.pose_to_tuple(msg)
         if self.current_io:
             now = conv.clock_now_ns(self.get_clock()) * 1e-9
@@ -112,6 +150,7 @@ class BaselineNode(Node):
         cues = self.cues.cues(stamp.nanoseconds * 1e-9)
         self.p_act.publish(conv.set_matrix(self.m_act, self.eye))
         self.p_phase.publish(conv.set_matrix(self.m_phase, self.zero))
+        self._published()
         s = stamp.to_msg()
         self.p_named.publish(conv.set_joint_state(self.m_named, s, *self.buf))
         self.p_cues.publish(conv.set_joint_state(self.m_cues, s, [cues[k] for k in CUE_NAMES]))
@@ -125,6 +164,7 @@ class BaselineNode(Node):
         self.p_act.publish(self.s_act.payload())
         self.s_phase.arrays['data'][:] = self.zero.reshape(-1)
         self.p_phase.publish(self.s_phase.payload())
+        self._published()
         sec, nanosec = divmod(ns, 1_000_000_000)
         for name, values in zip(('position', 'velocity', 'effort'), self.buf):
             self.s_named.arrays[name][:] = values
@@ -157,6 +197,8 @@ class Driver:
                      for w in ('torso', 'left_hand', 'right_hand')}
         node.create_subscription(JointState, '/psm/named', self._on_named, RELIABLE_QOS)
         node.create_subscription(JointState, '/psm/cues', self._on_cues, RELIABLE_QOS)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, RELIABLE_QOS)
+        self.in_node: List[Dict[str, float]] = []
         self.named_arrival: Dict[int, float] = {}
         self.left_out = False
         self.t_switch: Optional[float] = None
@@ -201,6 +243,19 @@ class Driver:
             for k in sorted(self.named_arrival)[:1000]:
                 del self.named_arrival[k]
 
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        """Keep the node's in-node latency figures of each diagnostics window."""
+        for st in msg.status:
+            if not st.name.startswith('psm_node'):
+                continue
+            kv = {v.key: v.value for v in st.values}
+            try:
+                self.in_node.append({k: float(kv[f'latency.pose_to_output_{k}_ms'])
+                                     for k in ('p50', 'p99', 'max')}
+                                    | {'samples': float(kv['latency.samples'])})
+            except (KeyError, ValueError):
+                pass
+
     def _on_cues(self, msg: JointState) -> None:
         """Detect the first tick whose extension cue shows the toggled hand."""
         if self.t_switch is None or self.t_switch < 0.0:
@@ -225,7 +280,7 @@ def measure(cmd: List[str], name: str, duration: float, toggle: float) -> Dict[s
         context = rclpy.Context()
         rclpy.init(context=context)
         node = Node('psm_bench_driver', context=context)
-        executor = SingleThreadedExecutor(context=context)
+        executor = EventsExecutor(context=context)
         executor.add_node(node)
         driver = Driver(node, toggle)
         try:
@@ -234,6 +289,7 @@ def measure(cmd: List[str], name: str, duration: float, toggle: float) -> Dict[s
                 executor.spin_once(timeout_sec=0.01)
             driver.latencies.clear()
             driver.named_count = 0
+            driver.in_node.clear()
             ps.cpu_percent(None)
             t0 = time.monotonic()
             while time.monotonic() - t0 < duration:
@@ -242,6 +298,9 @@ def measure(cmd: List[str], name: str, duration: float, toggle: float) -> Dict[s
             elapsed = time.monotonic() - t0
             lat = np.array(driver.latencies) * 1e3
             rate = driver.named_count / elapsed
+            # the first window may have begun before the streaming window, the last may end
+            # after it: drop both
+            windows = [w for w in driver.in_node[1:-1] if w['samples'] > 0]
         finally:
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
@@ -250,9 +309,16 @@ def measure(cmd: List[str], name: str, duration: float, toggle: float) -> Dict[s
         proc.stop()
     if lat.size == 0:
         raise RuntimeError(f'{name}: no latency samples')
+    if not windows:
+        raise RuntimeError(f'{name}: no in-node latency on /diagnostics')
     return {'p50_ms': float(np.percentile(lat, 50)), 'p99_ms': float(np.percentile(lat, 99)),
             'max_ms': float(lat.max()), 'samples': int(lat.size), 'cpu_percent': float(cpu),
-            'output_rate_hz': float(rate)}
+            'output_rate_hz': float(rate),
+            'in_node_p50_ms': float(np.median([w['p50'] for w in windows])),
+            'in_node_p99_ms': float(np.median([w['p99'] for w in windows])),
+            'in_node_worst_window_p99_ms': float(max(w['p99'] for w in windows)),
+            'in_node_max_ms': float(max(w['max'] for w in windows)),
+            'in_node_samples': int(sum(w['samples'] for w in windows))}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -286,17 +352,24 @@ def main(argv: Optional[List[str]] = None) -> int:
           f'{args.executor} executor, baseline I/O {args.baseline_style}, '
           f'{args.duration:g} s per node, {os.cpu_count()} cores, '
           f'load average {os.getloadavg()[0]:.2f}\n')
-    print('| node | latency p50 (ms) | p99 (ms) | max (ms) | samples | CPU (% of a core) '
-          '| output rate (Hz) |')
+    print('| node | in-node latency p50 / p99 / worst-window p99 / max (ms) | poses | '
+          'at the driver p50 / p99 / max (ms) | samples | CPU (% of a core) | '
+          'output rate (Hz) |')
     print('|---|---|---|---|---|---|---|')
     for k, r in res.items():
-        print(f"| {k} | {r['p50_ms']:.2f} | {r['p99_ms']:.2f} | {r['max_ms']:.2f} | "
-              f"{r['samples']} | {r['cpu_percent']:.1f} | {r['output_rate_hz']:.1f} |")
+        print(f"| {k} | {r['in_node_p50_ms']:.2f} / {r['in_node_p99_ms']:.2f} / "
+              f"{r['in_node_worst_window_p99_ms']:.2f} / {r['in_node_max_ms']:.2f} | "
+              f"{r['in_node_samples']} | {r['p50_ms']:.2f} / {r['p99_ms']:.2f} / "
+              f"{r['max_ms']:.2f} | {r['samples']} | {r['cpu_percent']:.1f} | "
+              f"{r['output_rate_hz']:.1f} |")
     b, s = res['baseline'], res['psm_node']
     ratio_cpu = s['cpu_percent'] / b['cpu_percent'] if b['cpu_percent'] > 0 else math.inf
-    print(f"\nratios psm_node / baseline: latency p99 {s['p99_ms'] / b['p99_ms']:.2f}, "
-          f'CPU {ratio_cpu:.2f}')
-    print(f"targets: p99 <= {target:.2f} ms: {'met' if s['p99_ms'] <= target else 'MISSED'}; "
+    print(f"\nratios psm_node / baseline: in-node latency p99 "
+          f"{s['in_node_p99_ms'] / b['in_node_p99_ms']:.2f}, at the driver p99 "
+          f"{s['p99_ms'] / b['p99_ms']:.2f}, CPU {ratio_cpu:.2f}")
+    met = s['in_node_p99_ms'] <= target
+    print(f"targets: in-node p99 <= {target:.2f} ms: {'met' if met else 'MISSED'} "
+          f"(at the driver: {'met' if s['p99_ms'] <= target else 'missed'}); "
           f"CPU < 15 %: {'met' if s['cpu_percent'] < 15.0 else 'MISSED'}")
     if args.json is not None:
         args.json.write_text(json.dumps({'rate_hz': args.rate, 'executor': args.executor,

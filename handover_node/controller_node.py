@@ -27,6 +27,7 @@ from handover_node.motion_library import MotionLibrary
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.spinning import init_without_signal_handlers, run_node
 from handover_node.ticking import Ticker
+from handover_node.timing import TickTimes
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -93,31 +94,6 @@ class ControllerNodeConfig:
     def motion_path(self) -> str:
         """Return the motion config path ('' = the package's config/motion.yaml)."""
         return self.motion_config or str(default_config_path())
-
-
-class TickTimes:
-    """A ring buffer of tick durations (s) with percentiles in ms."""
-
-    def __init__(self, size: int = 4096) -> None:
-        """Create an empty buffer holding the last ``size`` durations."""
-        self._buf = np.zeros(int(size))
-        self._n = 0
-
-    def add(self, seconds: float) -> None:
-        """Record one duration."""
-        self._buf[self._n % self._buf.size] = seconds
-        self._n += 1
-
-    def percentiles_ms(self, qs: Tuple[float, ...] = (50.0, 99.0)) -> List[float]:
-        """Return the percentiles (ms) of the recorded durations (NaN when empty)."""
-        if self._n == 0:
-            return [math.nan] * len(qs)
-        data = self._buf[:min(self._n, self._buf.size)]
-        return [1e3 * float(v) for v in np.percentile(data, qs)]
-
-    def clear(self) -> None:
-        """Forget all durations."""
-        self._n = 0
 
 
 def _frange(lo: float, hi: float) -> List[FloatingPointRange]:

@@ -103,6 +103,11 @@ def test_outputs_layout_and_decisions(node_and_harness):
     assert 20.0 < float(diag['torso.rate']) < 40.0
     assert float(diag['tick.rate']) > 150.0
     assert diag['torso.rejected.nonfinite'] == '0'
+    # the in-node latency of the poses to the Λ/Φ that used them (benchmarks report its size)
+    assert int(diag['latency.samples']) > 0
+    keys = [f'latency.pose_to_output_{k}_ms' for k in ('p50', 'p99', 'max')]
+    p50, p99, worst = (float(diag[k]) for k in keys)
+    assert 0.0 < p50 <= p99 <= worst
 
 
 def test_bad_input_is_counted_and_stale_input_aborts(node_and_harness):
