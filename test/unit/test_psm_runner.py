@@ -242,7 +242,7 @@ def test_a_begun_release_completes_when_the_contact_ends():
     left_at = []
 
     def tcp(t, psm):
-        """The hand is at the TCP until the release has begun, then gone."""
+        """Return the TCP at the hand until the release has begun, then far away."""
         if psm.release_latched and not left_at:
             left_at.append(t)
         return np.array([0.3, 0.0, 0.4]) if left_at else hand + [0.0, 0.0, 0.05]
