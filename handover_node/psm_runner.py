@@ -10,10 +10,9 @@ after ``max_handovers``, forces the start biases to 0 and the greediness of thei
 ``done_greediness`` (-1: any started departure reverses) so the robot stays home. A release
 that has begun (a release transition dominant past ``release_latch_phase``) holds the greediness
 of ``home`` at ``release_greediness`` (1, the plain channel) until it has settled in ``home``
-(activation 0.99), whatever the cues
-say: the mapping may keep ``home`` neutral without a contact, so that an offer waits, but the
-gripper opens during the release, so a release must not stop half-way when the person's hand
-(with the object) leaves the gripper.
+(activation 0.99), whatever the cues say. The mapping keeps ``home`` neutral without a contact,
+so that an offer waits; but the gripper opens during the release, so a release must not stop
+half-way when the person's hand (with the object) leaves the gripper.
 """
 
 from __future__ import annotations
