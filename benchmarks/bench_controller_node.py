@@ -36,7 +36,6 @@ import rclpy  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import PoseStamped  # noqa: E402
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
-from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
@@ -45,7 +44,8 @@ from handover_node import controller_conversions as cc  # noqa: E402
 from handover_node import conversions as conv  # noqa: E402
 from handover_node.kinematics import Q_HOME  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
-from handover_node.spinning import init_without_signal_handlers, run_node  # noqa: E402
+from handover_node.spinning import (EXECUTORS, init_without_signal_handlers,  # noqa: E402
+                                    make_executor, run_node)
 from psm_tools.procs import NodeProcess  # noqa: E402
 from psm_tools.waiting import wait_for  # noqa: E402
 
@@ -94,9 +94,8 @@ def run_baseline(rate: float, executor_kind: str) -> int:
     """Spin the baseline node until SIGINT/SIGTERM on the executor the controller would use."""
     init_without_signal_handlers()
     node = BaselineNode(rate)
-    executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
     try:
-        return run_node(node, executor)
+        return run_node(node, make_executor(executor_kind))
     except ExternalShutdownException:
         return 0
 
@@ -253,7 +252,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument('--duration', type=float, default=10.0, help='measurement window (s)')
     ap.add_argument('--warmup', type=float, default=3.0, help='settling before measuring (s)')
     ap.add_argument('--rate', type=float, default=250.0, help='command and stream rate (Hz)')
-    ap.add_argument('--executor', choices=('events', 'single'), default='events',
+    ap.add_argument('--executor', choices=EXECUTORS, default='events',
                     help='executor of the node and of the baseline (default: events)')
     ap.add_argument('--baseline-node', action='store_true', help=argparse.SUPPRESS)
     args = ap.parse_args(argv)

@@ -52,7 +52,6 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 import psutil  # noqa: E402
 import rclpy  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.experimental import EventsExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
@@ -62,7 +61,8 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 from handover_node import conversions as conv  # noqa: E402
 from handover_node.cues import CUE_NAMES, CueEstimator  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
-from handover_node.spinning import init_without_signal_handlers, run_node  # noqa: E402
+from handover_node.spinning import (EXECUTORS, init_without_signal_handlers,  # noqa: E402
+                                    make_executor, run_node)
 from handover_node.timing import TickTimes  # noqa: E402
 from psm_tools.procs import NodeProcess  # noqa: E402
 
@@ -180,8 +180,7 @@ def run_baseline_node(rate: float, executor_kind: str, style: str = 'current') -
     """Run the baseline node until SIGINT/SIGTERM (same executor loop as psm_node)."""
     init_without_signal_handlers()  # started and stopped exactly as psm_node
     node = BaselineNode(rate, style)
-    executor = EventsExecutor() if executor_kind == 'events' else SingleThreadedExecutor()
-    return run_node(node, executor)
+    return run_node(node, make_executor(executor_kind))
 
 
 class Driver:
@@ -327,7 +326,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--duration', type=float, default=20.0, help='streaming window per node (s)')
     p.add_argument('--rate', type=float, default=250.0, help='node tick rate (Hz)')
     p.add_argument('--toggle', type=float, default=0.1, help='hand toggle period (s)')
-    p.add_argument('--executor', choices=('events', 'single'), default='events',
+    p.add_argument('--executor', choices=EXECUTORS, default='events',
                    help='executor of both nodes (psm_node parameter executor)')
     p.add_argument('--baseline-style', choices=('current', 'previous'), default='current',
                    help="the baseline's I/O: psm_node's (serialized messages, cheap clock reads) "

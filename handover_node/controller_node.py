@@ -25,14 +25,12 @@ from handover_node.kinematics import PandaKinematics
 from handover_node.motion_config import default_config_path, MotionConfig
 from handover_node.motion_library import MotionLibrary
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
-from handover_node.spinning import init_without_signal_handlers, run_node
+from handover_node.spinning import EXECUTORS, init_without_signal_handlers, make_executor, run_node
 from handover_node.ticking import Ticker
 from handover_node.timing import TickTimes
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
@@ -84,7 +82,7 @@ class ControllerNodeConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f'parameter {name}: expected a finite number > 0 s, got {v!r}')
-        if self.executor not in ('events', 'single'):
+        if self.executor not in EXECUTORS:
             raise ValueError("parameter executor: expected 'events' or 'single', got "
                              f'{self.executor!r}')
         for name in ('arm_command_topic', 'gripper_command_topic', 'tcp_pose_topic', 'frame_id'):
@@ -516,8 +514,7 @@ def main(args: Optional[list] = None) -> int:
         print(f'handover_controller: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
-    executor = EventsExecutor() if node.cfg.executor == 'events' else SingleThreadedExecutor()
-    return run_node(node, executor)
+    return run_node(node, make_executor(node.cfg.executor))
 
 
 if __name__ == '__main__':

@@ -19,14 +19,12 @@ from handover_node.mapping import MappingError
 from handover_node.psm_runner import (BEHAVIOURS, ConfigError, HandoverPSM,
                                       default_handover_file, load_handover_config)
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
-from handover_node.spinning import init_without_signal_handlers, run_node
+from handover_node.spinning import EXECUTORS, init_without_signal_handlers, make_executor, run_node
 from handover_node.ticking import Ticker
 from handover_node.timing import TickTimes
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
@@ -103,7 +101,7 @@ class PSMNode(Node):
             'executor', 'events',
             "'events' (rclpy EventsExecutor, about 3x less CPU) or 'single' "
             '(SingleThreadedExecutor)', **ro)
-        if self.executor_kind not in ('events', 'single'):
+        if self.executor_kind not in EXECUTORS:
             raise ConfigError("parameter executor: expected 'events' or 'single', got "
                               f'{self.executor_kind!r}')
         diag_period = self._declare('diagnostics_period', 1.0,
@@ -329,8 +327,7 @@ def main(args: Optional[list] = None) -> int:
         print(f'psm_node: configuration error: {exc}', file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return 1
-    executor = EventsExecutor() if node.executor_kind == 'events' else SingleThreadedExecutor()
-    return run_node(node, executor)
+    return run_node(node, make_executor(node.executor_kind))
 
 
 if __name__ == '__main__':

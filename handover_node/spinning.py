@@ -14,10 +14,22 @@ import signal
 from typing import Callable, Iterator, Optional, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
-__all__ = ['init_without_signal_handlers', 'spin_until_signal', 'stop_on_signal', 'run_node']
+__all__ = ['EXECUTORS', 'init_without_signal_handlers', 'make_executor', 'spin_until_signal',
+           'stop_on_signal', 'run_node']
+
+#: Executor kinds of the nodes' ``executor`` parameter (and the benchmarks' ``--executor``).
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(kind: str, **kwargs) -> Executor:
+    """Return a new EventsExecutor (``'events'``) or SingleThreadedExecutor (``'single'``)."""
+    if kind not in EXECUTORS:
+        raise ValueError(f"executor: expected 'events' or 'single', got {kind!r}")
+    return EventsExecutor(**kwargs) if kind == 'events' else SingleThreadedExecutor(**kwargs)
 
 
 def init_without_signal_handlers(args: Optional[Sequence[str]] = None) -> None:
