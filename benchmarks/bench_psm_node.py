@@ -63,7 +63,7 @@ from handover_node.cues import CUE_NAMES, CueEstimator  # noqa: E402
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
 from handover_node.spinning import (EXECUTORS, init_without_signal_handlers,  # noqa: E402
                                     make_executor, run_node)
-from handover_node.timing import TickTimes  # noqa: E402
+from handover_node.timing import PoseLatency  # noqa: E402
 from psm_tools.procs import NodeProcess  # noqa: E402
 
 
@@ -102,8 +102,7 @@ class BaselineNode(Node):
         self.eye = np.eye(self.n)
         self.zero = np.zeros((self.n, self.n))
         self.buf = np.zeros((3, 13))
-        self.arrivals: List[float] = []
-        self.latency = TickTimes()
+        self.latency = PoseLatency()
         self.p_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.create_timer(1.0 / rate, self._tick)
         self.create_timer(1.0, self._diagnostics)
@@ -111,29 +110,16 @@ class BaselineNode(Node):
 
     def _diagnostics(self) -> None:
         """Publish the in-node latency figures under psm_node's keys."""
-        p50, p99, worst = self.latency.percentiles_ms((50.0, 99.0, 100.0))
-        values = {'latency.pose_to_output_p50_ms': f'{p50:.3f}',
-                  'latency.pose_to_output_p99_ms': f'{p99:.3f}',
-                  'latency.pose_to_output_max_ms': f'{worst:.3f}',
-                  'latency.samples': self.latency.count}
-        self.latency.clear()
+        values = self.latency.diagnostic_values()
         level = DiagnosticStatus.OK
         level = level[0] if isinstance(level, bytes) else int(level)
         self.p_diag.publish(conv.diagnostics_msg(self.get_clock().now().to_msg(),
                                                  'psm_node: inputs and timing', self.get_name(),
                                                  level, 'ok', values))
 
-    def _published(self) -> None:
-        """Record the latency of the poses this tick used (after its Lambda/Phi went out)."""
-        if self.arrivals:
-            t = time.perf_counter()
-            for a in self.arrivals:
-                self.latency.add(t - a)
-            self.arrivals.clear()
-
     def _on_pose(self, which: str, msg) -> None:
         """Store the pose in the cue estimator."""
-        self.arrivals.append(time.perf_counter())
+        self.latency.arrived()
         pos, quat, _, frame = conv.pose_to_tuple(msg)
         if self.current_io:
             now = conv.clock_now_ns(self.get_clock()) * 1e-9
@@ -150,7 +136,7 @@ class BaselineNode(Node):
         cues = self.cues.cues(stamp.nanoseconds * 1e-9)
         self.p_act.publish(conv.set_matrix(self.m_act, self.eye))
         self.p_phase.publish(conv.set_matrix(self.m_phase, self.zero))
-        self._published()
+        self.latency.published()
         s = stamp.to_msg()
         self.p_named.publish(conv.set_joint_state(self.m_named, s, *self.buf))
         self.p_cues.publish(conv.set_joint_state(self.m_cues, s, [cues[k] for k in CUE_NAMES]))
@@ -164,7 +150,7 @@ class BaselineNode(Node):
         self.p_act.publish(self.s_act.payload())
         self.s_phase.arrays['data'][:] = self.zero.reshape(-1)
         self.p_phase.publish(self.s_phase.payload())
-        self._published()
+        self.latency.published()
         sec, nanosec = divmod(ns, 1_000_000_000)
         for name, values in zip(('position', 'velocity', 'effort'), self.buf):
             self.s_named.arrays[name][:] = values

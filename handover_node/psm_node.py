@@ -21,7 +21,7 @@ from handover_node.psm_runner import (BEHAVIOURS, ConfigError, HandoverPSM,
 from handover_node.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.spinning import EXECUTORS, init_without_signal_handlers, make_executor, run_node
 from handover_node.ticking import Ticker
-from handover_node.timing import TickTimes
+from handover_node.timing import PoseLatency
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -158,10 +158,8 @@ class PSMNode(Node):
 
         self.ticks = 0
         self.overruns = 0
-        # arrivals (perf_counter) of the body poses since the last tick, and the latency from
-        # each to the Λ/Φ publication of the tick that used it (per diagnostics window)
-        self._arrivals: List[float] = []
-        self.pose_latency = TickTimes()
+        # latency from each body pose to the Λ/Φ publication of the tick that used it
+        self.pose_latency = PoseLatency()
         self._tick_max = 0.0
         self._tick_sum = 0.0
         self._diag_ticks = 0
@@ -222,7 +220,7 @@ class PSMNode(Node):
     def _on_pose(self, which: str, msg: PoseStamped) -> None:
         """Convert a pose and hand it to the core (rejections are counted by the core)."""
         if which != 'tcp':
-            self._arrivals.append(time.perf_counter())
+            self.pose_latency.arrived()
         pos, quat, stamp, frame_id = conv.pose_to_tuple(msg)
         now = conv.clock_now_ns(self._node_clock) * 1e-9
         self._last_arrival[which] = now
@@ -247,12 +245,7 @@ class PSMNode(Node):
                   out.state_activations, out.cues, stamp_ns)
         self.pub_act.publish(msgs.act.payload())
         self.pub_phase.publish(msgs.phase.payload())
-        arrivals = self._arrivals
-        if arrivals:
-            published = time.perf_counter()
-            for t in arrivals:
-                self.pose_latency.add(published - t)
-            arrivals.clear()
+        self.pose_latency.published()
         self.pub_named.publish(msgs.named.payload())
         self.pub_cues.publish(msgs.cues.payload())
         kind, name, act, phase = out.dominant
@@ -297,12 +290,7 @@ class PSMNode(Node):
         values['tick.mean_ms'] = f'{1e3 * self._tick_sum / max(self._diag_ticks, 1):.3f}'
         values['tick.max_ms'] = f'{1e3 * self._tick_max:.3f}'
         values['tick.overruns'] = self.overruns
-        p50, p99, worst = self.pose_latency.percentiles_ms((50.0, 99.0, 100.0))
-        values['latency.pose_to_output_p50_ms'] = f'{p50:.3f}'
-        values['latency.pose_to_output_p99_ms'] = f'{p99:.3f}'
-        values['latency.pose_to_output_max_ms'] = f'{worst:.3f}'
-        values['latency.samples'] = self.pose_latency.count
-        self.pose_latency.clear()
+        values.update(self.pose_latency.diagnostic_values())
         values['handovers'] = self.core.handovers
         values['behaviour'] = self.core.behaviour
         self._diag_ticks = 0

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
-from typing import List, Tuple
+import time
+from typing import Dict, List, Tuple
 
 import numpy as np
 
-__all__ = ['TickTimes']
+__all__ = ['TickTimes', 'PoseLatency']
 
 
 class TickTimes:
@@ -38,3 +39,40 @@ class TickTimes:
     def clear(self) -> None:
         """Forget all durations."""
         self._n = 0
+
+
+class PoseLatency:
+    """Latency from taking an input to publishing the output of the tick that used it.
+
+    Call :meth:`arrived` in the input callback and :meth:`published` right after the tick's
+    output went out; :meth:`diagnostic_values` returns the window's figures (and starts a new
+    window) under the keys ``latency.pose_to_output_{p50,p99,max}_ms`` and ``latency.samples``.
+    """
+
+    def __init__(self) -> None:
+        """Start with no pending arrival and an empty window."""
+        self._arrivals: List[float] = []
+        self.times = TickTimes()
+
+    def arrived(self) -> None:
+        """Record that an input arrived now (perf_counter)."""
+        self._arrivals.append(time.perf_counter())
+
+    def published(self) -> None:
+        """Record the latency of every input since the last call: its output went out now."""
+        arrivals = self._arrivals
+        if arrivals:
+            now = time.perf_counter()
+            for t in arrivals:
+                self.times.add(now - t)
+            arrivals.clear()
+
+    def diagnostic_values(self) -> Dict[str, object]:
+        """Return the window's p50, p99, max (ms, as text) and sample count; start a new one."""
+        p50, p99, worst = self.times.percentiles_ms((50.0, 99.0, 100.0))
+        values = {'latency.pose_to_output_p50_ms': f'{p50:.3f}',
+                  'latency.pose_to_output_p99_ms': f'{p99:.3f}',
+                  'latency.pose_to_output_max_ms': f'{worst:.3f}',
+                  'latency.samples': self.times.count}
+        self.times.clear()
+        return values
