@@ -78,30 +78,15 @@ class HandoverConfig:
                 or self.max_handovers < 0):
             raise ConfigError('handover.max_handovers: expected an integer >= 0, got '
                               f'{self.max_handovers!r}')
-        if (isinstance(self.count_phase, bool) or not isinstance(self.count_phase, (int, float))
-                or not 0.0 < self.count_phase < 1.0):
-            raise ConfigError('handover.count_phase: expected a number in (0, 1), got '
-                              f'{self.count_phase!r}')
-        if (isinstance(self.done_greediness, bool)
-                or not isinstance(self.done_greediness, (int, float))
-                or not math.isfinite(self.done_greediness)):
-            raise ConfigError('handover.done_greediness: expected a finite number, got '
-                              f'{self.done_greediness!r}')
-        if (isinstance(self.fsm_cue_threshold, bool)
-                or not isinstance(self.fsm_cue_threshold, (int, float))
-                or not 0.0 <= self.fsm_cue_threshold < 1.0):
-            raise ConfigError('handover.fsm_cue_threshold: expected a number in [0, 1), got '
-                              f'{self.fsm_cue_threshold!r}')
-        if (isinstance(self.release_latch_phase, bool)
-                or not isinstance(self.release_latch_phase, (int, float))
-                or not 0.0 <= self.release_latch_phase < 1.0):
-            raise ConfigError('handover.release_latch_phase: expected a number in [0, 1), got '
-                              f'{self.release_latch_phase!r}')
-        if (isinstance(self.release_greediness, bool)
-                or not isinstance(self.release_greediness, (int, float))
-                or not math.isfinite(self.release_greediness)):
-            raise ConfigError('handover.release_greediness: expected a finite number, got '
-                              f'{self.release_greediness!r}')
+        for name, ok, expected in (
+                ('count_phase', lambda v: 0.0 < v < 1.0, 'a number in (0, 1)'),
+                ('done_greediness', math.isfinite, 'a finite number'),
+                ('fsm_cue_threshold', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
+                ('release_latch_phase', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
+                ('release_greediness', math.isfinite, 'a finite number')):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
+                raise ConfigError(f'handover.{name}: expected {expected}, got {value!r}')
         for name in ('release_states', 'start_transitions'):
             value = getattr(self, name)
             if isinstance(value, str) or not all(isinstance(v, str) for v in value):

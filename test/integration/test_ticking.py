@@ -52,6 +52,14 @@ def ros():
     rclpy.try_shutdown()
 
 
+def _wait_subscribed(pub, executor) -> None:
+    """Spin until the node under test subscribes to /clock (10 s at most)."""
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    assert pub.get_subscription_count() > 0, 'the node never subscribed to /clock'
+
+
 def _publish_clock(pub, ns: int) -> None:
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
@@ -71,10 +79,7 @@ def test_ticker_follows_clock_on_every_executor(ros, executor_cls):
     executor = executor_cls()
     executor.add_node(node)
     try:
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        assert pub.get_subscription_count() > 0, 'the node never subscribed to /clock'
+        _wait_subscribed(pub, executor)
         # 100 s + 2 ms steps: a tick every second step, each at the clock time of that step
         for k in range(200):
             _publish_clock(pub, 100_000 * MS + 2 * MS * k)
@@ -144,9 +149,7 @@ def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
         assert node.get_clock().now().nanoseconds == ns
 
     try:
-        deadline = time.monotonic() + 10.0
-        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        _wait_subscribed(pub, executor)
         step(40 * MS)
         assert ticks == []                      # held: the inputs of 40 ms have not come
         ticker.inputs_ready()
