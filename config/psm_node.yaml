@@ -25,3 +25,5 @@ psm_node:
       contact_far: 0.10         # m, contact 0 above
       stale_timeout: 0.5        # s, input older than this starts fading to "not ready"
       stale_fade: 0.25          # s, fade duration
+      disengage_after: 2.0      # s, not ready for longer than this: disengaged starts rising
+      disengage_fade: 1.0       # s, disengaged rises from 0 to 1 over this

@@ -14,7 +14,12 @@ Cues (all in [0, 1], smooth C1 ramps between configurable thresholds):
 - ``extension_left`` / ``extension_right``: forward hand offset mapped from
   ``extension_min`` (0) to ``extension_max`` (1), times the freshness of hand and torso;
 - ``contact_left`` / ``contact_right``: 1 when the hand is within ``contact_near`` of the robot
-  TCP, 0 beyond ``contact_far``, times the freshness of hand and TCP.
+  TCP, 0 beyond ``contact_far``, times the freshness of hand and TCP;
+- ``disengaged``: how long the person has not been ready, the one cue with a memory. 0 while
+  the last torso pose with ``proximity * facing >= 0.5`` is younger than ``disengage_after``
+  seconds, rising to 1 over the next ``disengage_fade`` seconds (1 before any such pose). It
+  tells a glance away (``readiness`` drops, ``disengaged`` stays 0) from turning away for good,
+  and it also rises when the torso goes stale. It depends only on the poses and ``now``.
 
 Freshness of an input: 1 while its age is below ``stale_timeout``, fading smoothly to 0 over
 ``stale_fade`` seconds; 0 before the first message. Invalid inputs (NaN/inf, a non-unit
@@ -37,7 +42,7 @@ __all__ = [
 
 CUE_NAMES: Tuple[str, ...] = (
     'readiness', 'proximity', 'facing', 'extension_left', 'extension_right',
-    'contact_left', 'contact_right',
+    'contact_left', 'contact_right', 'disengaged',
 )
 INPUTS: Tuple[str, ...] = ('torso', 'left_hand', 'right_hand', 'tcp')
 REJECT_REASONS: Tuple[str, ...] = ('nonfinite', 'bad_quaternion', 'wrong_frame')
@@ -110,6 +115,8 @@ class CueConfig:
     contact_far: float = 0.10
     stale_timeout: float = 0.5
     stale_fade: float = 0.25
+    disengage_after: float = 2.0
+    disengage_fade: float = 1.0
     quat_tolerance: float = 0.01
     frame_ids: Tuple[str, ...] = ('panda_link0',)
     tcp_frame_ids: Tuple[str, ...] = ('panda_link0', 'panda_hand_tcp')
@@ -142,7 +149,10 @@ class CueConfig:
                      'contact_far', self.contact_far)
         if self.contact_near < 0.0:
             raise ValueError(f'CueConfig.contact_near: expected >= 0, got {self.contact_near}')
-        for name in ('stale_timeout', 'stale_fade', 'quat_tolerance'):
+        if not (math.isfinite(self.disengage_after) and self.disengage_after >= 0.0):
+            raise ValueError('CueConfig.disengage_after: expected a finite number >= 0, got '
+                             f'{self.disengage_after!r}')
+        for name in ('stale_timeout', 'stale_fade', 'disengage_fade', 'quat_tolerance'):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f'CueConfig.{name}: expected a positive finite number, '
@@ -180,6 +190,8 @@ class CueEstimator:
         self._cached: Optional[Dict[str, float]] = None
         self._cached_until = -math.inf
         self._cached_from = math.inf
+        #: stamp of the last torso pose with proximity * facing >= 0.5 (the person engaged)
+        self.engaged_stamp = -math.inf
 
     def set_config(self, config: CueConfig) -> None:
         """Replace the thresholds (already validated by the dataclass)."""
@@ -217,8 +229,13 @@ class CueEstimator:
             return reason
         pos_a = np.array(pos, dtype=float)
         quat_a = np.array(quat_xyzw, dtype=float)
-        self._samples[which] = _Sample(pos_a, quat_a, float(stamp), tuple(pos_a.tolist()),
-                                       tuple(quat_a.tolist()))
+        sample = _Sample(pos_a, quat_a, float(stamp), tuple(pos_a.tolist()),
+                         tuple(quat_a.tolist()))
+        self._samples[which] = sample
+        if which == 'torso':
+            proximity, facing, _ = self._engagement(sample)
+            if proximity * facing >= 0.5:
+                self.engaged_stamp = max(self.engaged_stamp, sample.stamp)
         self.accepted[which] += 1
         self._cached = None
         return None
@@ -249,12 +266,38 @@ class CueEstimator:
         self._cached = dict(out)
         self._cached_from = max(stamps) if stamps else -math.inf
         self._cached_until = (min(stamps) + self.config.stale_timeout if stamps else math.inf)
+        ramp = self.engaged_stamp + self.config.disengage_after  # where `disengaged` leaves 0
+        if now < ramp:
+            self._cached_until = min(self._cached_until, ramp)
+        elif now < ramp + self.config.disengage_fade:
+            self._cached_until = -math.inf  # rising: recompute on every call
         return out
+
+    def disengaged(self, now: float) -> float:
+        """Return the ``disengaged`` cue at ``now`` (see the module docstring)."""
+        c = self.config
+        return smoothstep(c.disengage_after, c.disengage_after + c.disengage_fade,
+                          now - self.engaged_stamp)
+
+    def _engagement(self, torso: _Sample) -> Tuple[float, float, Optional[Tuple[float, float]]]:
+        """Return (proximity, facing, heading) of a torso pose; heading None if vertical."""
+        c = self.config
+        tx, ty = torso.p[0], torso.p[1]
+        dist = math.hypot(tx, ty)
+        proximity = 1.0 - smoothstep(c.ready_distance_near, c.ready_distance_far, dist)
+        heading = heading_xy(torso.q)
+        facing = 0.0
+        if heading is not None and dist > 1e-9:
+            cos_a = -(heading[0] * tx + heading[1] * ty) / dist
+            angle = math.degrees(math.acos(max(-1.0, min(1.0, cos_a))))
+            facing = 1.0 - smoothstep(c.facing_angle_full, c.facing_angle_zero, angle)
+        return proximity, facing, heading
 
     def _compute(self, now: float) -> Dict[str, float]:
         """Compute the cues at ``now`` (see the module docstring)."""
         c = self.config
         out = dict.fromkeys(CUE_NAMES, 0.0)
+        out['disengaged'] = self.disengaged(now)
         torso = self._samples['torso']
         tcp = self._samples['tcp']
         fresh = {}
@@ -274,17 +317,11 @@ class CueEstimator:
         if torso is None:
             return out
         f_torso = self.freshness('torso', now)
-        tx, ty = torso.p[0], torso.p[1]
-        dist = math.hypot(tx, ty)
-        out['proximity'] = 1.0 - smoothstep(c.ready_distance_near, c.ready_distance_far, dist)
-        heading = heading_xy(torso.q)
+        out['proximity'], out['facing'], heading = self._engagement(torso)
         if heading is None:
             return out
-        if dist > 1e-9:
-            cos_a = -(heading[0] * tx + heading[1] * ty) / dist
-            angle = math.degrees(math.acos(max(-1.0, min(1.0, cos_a))))
-            out['facing'] = 1.0 - smoothstep(c.facing_angle_full, c.facing_angle_zero, angle)
         out['readiness'] = out['proximity'] * out['facing'] * f_torso
+        tx, ty = torso.p[0], torso.p[1]
         for side in ('left', 'right'):
             hand = self._samples[side + '_hand']
             if hand is None:

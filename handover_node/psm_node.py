@@ -48,6 +48,8 @@ CUE_PARAMETER_RANGES = {
     'contact_far': (0.0, 1.0, 'm'),
     'stale_timeout': (0.001, 60.0, 's'),
     'stale_fade': (0.001, 60.0, 's'),
+    'disengage_after': (0.0, 60.0, 's'),
+    'disengage_fade': (0.001, 60.0, 's'),
 }
 GAIN_RANGE = (-20.0, 20.0)
 _INPUT_TOPICS = {'torso': '/human/torso', 'left_hand': '/human/left_hand',

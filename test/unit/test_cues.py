@@ -141,6 +141,40 @@ def test_staleness_fades_readiness_to_zero():
     assert CueEstimator().cues(0.0)['readiness'] == 0.0  # nothing received yet
 
 
+def test_disengaged_tells_a_glance_from_turning_away():
+    """Not ready for less than disengage_after: 0; then it rises to 1; facing again resets it."""
+    est = CueEstimator(CueConfig(disengage_after=2.0, disengage_fade=1.0))
+    assert est.cues(0.0)['disengaged'] == 1.0  # never engaged
+    for k in range(31):  # facing the robot for 1 s at 30 Hz
+        person(est, k / 30.0)
+    assert est.cues(1.0)['disengaged'] == 0.0
+    away = [1.0 + k / 30.0 for k in range(1, 151)]  # turned away for 5 s
+    values = []
+    for t in away:
+        person(est, t, yaw=0.0)
+        values.append(est.cues(t)['disengaged'])
+        assert est.cues(t)['readiness'] == 0.0
+    values = np.array(values)
+    times = np.array(away)
+    assert np.all(values[times < 3.0] == 0.0)  # a glance: still engaged
+    assert np.all(np.diff(values) >= 0.0) and values[-1] == 1.0
+    assert 0.3 < values[np.searchsorted(times, 3.5)] < 0.7
+    person(est, 6.1)  # facing again
+    assert est.cues(6.1)['disengaged'] == 0.0
+
+
+def test_disengaged_rises_when_the_torso_goes_stale_and_the_cache_follows():
+    """No torso pose after 10 s: disengaged rises from 12 to 13 s; cached calls agree."""
+    est = CueEstimator(CueConfig(disengage_after=2.0, disengage_fade=1.0))
+    person(est, 10.0)
+    ts = np.arange(10.0, 14.0, 0.004)
+    cached = [est.cues(t)['disengaged'] for t in ts]
+    fresh = [CueEstimator.disengaged(est, t) for t in ts]
+    assert cached == fresh
+    assert cached[np.searchsorted(ts, 11.99)] == 0.0 and cached[-1] == 1.0
+    assert 0.3 < cached[np.searchsorted(ts, 12.5)] < 0.7
+
+
 def test_config_validation_names_the_field():
     """Inverted thresholds or bad numbers raise ValueError naming the field."""
     with pytest.raises(ValueError, match='ready_distance_near'):
@@ -151,3 +185,7 @@ def test_config_validation_names_the_field():
         CueConfig(extension_min='a')
     with pytest.raises(ValueError, match='frame_ids'):
         CueConfig(frame_ids='panda_link0')
+    with pytest.raises(ValueError, match='disengage_after'):
+        CueConfig(disengage_after=-1.0)
+    with pytest.raises(ValueError, match='disengage_fade'):
+        CueConfig(disengage_fade=0.0)
