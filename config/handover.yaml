@@ -24,8 +24,8 @@ psm:
 speed: {}
 
 # Cue -> input mapping. Names available in the expressions: the cues (readiness, proximity,
-# facing, extension_left, extension_right, contact_left, contact_right, all in [0, 1]) and the
-# gains below (ROS parameters gains.<name> of psm_node, changeable at run time).
+# facing, extension_left, extension_right, contact_left, contact_right, disengaged, all in [0, 1])
+# and the gains below (ROS parameters gains.<name> of psm_node, changeable at run time).
 # Syntax: numbers, names, + - *, parentheses, min(...), max(...), clip(x, lo, hi).
 mapping:
   gains:
@@ -34,9 +34,10 @@ mapping:
     b_hesitant: 0.002   # ready, no hand out: small bias to both offers
     b_reach: 0.3        # a hand out: bias to that side
     b_release: 0.3      # hand at the TCP while offering: release and retract
-    b_abort: 0.2        # not ready after a completed reach: back to holding
+    b_abort: 0.2        # disengaged (or walked off) after a completed reach: back to holding
     b_switch: 0.2       # the other hand out after a completed reach: back to holding
-    g_abort: -5.0       # not ready: reverse and balance (abort, keep the object); the clip bound
+    g_glance: 0.0       # not ready, not yet disengaged (a glance away): the reach halts
+    g_abort: -5.0       # disengaged or walked off: reverse and balance (abort, keep the object)
     g_hesitant: 0.0     # ready, no hand out: halts, creeps on the bias (invites the person)
     g_decisive: 6.5     # this hand out, the other not
     g_wrong: -1.0       # the other hand out, this not: reverse a wrong-side start
@@ -49,23 +50,27 @@ mapping:
     offer_left->home: b_release * contact_left
     offer_right->home: b_release * contact_right
     offer_left->holding: >-
-      b_abort * (1 - readiness)
+      b_abort * (1 - readiness) * max(disengaged, 1 - proximity)
       + b_switch * readiness * extension_right * (1 - extension_left) * (1 - contact_left)
     offer_right->holding: >-
-      b_abort * (1 - readiness)
+      b_abort * (1 - readiness) * max(disengaged, 1 - proximity)
       + b_switch * readiness * extension_left * (1 - extension_right) * (1 - contact_right)
+  # Patience: a person who looks away (readiness drops while still near) makes a reach halt
+  # (g_glance) and a completed offer wait; only once they have not been ready for longer than a
+  # glance (disengaged, cues.disengage_after) or have stepped back (1 - proximity) does the robot
+  # abort. Stale perception is "not ready" and, after the same time, "disengaged".
   greediness:
     # home neutral (0) without a contact: an offer is a resting state (with the plain 1 it is a
     # saddle towards home, and after ~8 s of waiting the machine left it for home untouched)
     home: max(contact_left, contact_right)
     offer_left: >-
-      g_abort * (1 - readiness)
+      (1 - readiness) * (g_glance + (g_abort - g_glance) * max(disengaged, 1 - proximity))
       + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
                      + g_decisive * extension_left * (1 - extension_right)
                      + g_wrong * (1 - extension_left) * extension_right
                      + g_both * extension_left * extension_right)
     offer_right: >-
-      g_abort * (1 - readiness)
+      (1 - readiness) * (g_glance + (g_abort - g_glance) * max(disengaged, 1 - proximity))
       + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
                      + g_decisive * extension_right * (1 - extension_left)
                      + g_wrong * (1 - extension_right) * extension_left

@@ -175,6 +175,32 @@ def test_turn_away_mid_reach_aborts_to_holding():
     assert ph[act > 0.3][-1] < ph[0]  # the phase went back
 
 
+def test_a_glance_mid_reach_halts_and_resumes():
+    """A look away of 1 s mid-reach halts the reach where it is; facing again completes it."""
+    r = holding_run()
+    r.run(lambda t: person(left=1.0), 7.0 + 0.1)
+    while r.phase('holding->offer_left')[-1] < 0.4:
+        r.run(lambda t: person(left=1.0), r.t + 0.02)
+        assert r.t < 10.0
+    t_turn = r.t
+
+    def yaw(t: float) -> float:  # 0.5 s turn away, 0.5 s away, 0.5 s turn back
+        u = t - t_turn
+        return math.pi - math.pi * min(1.0, u / 0.5, max(0.0, (1.5 - u) / 0.5))
+
+    r.run(lambda t: person(left=1.0, yaw=yaw(t)), t_turn + 1.5)
+    k = np.searchsorted(r.times(), t_turn)
+    cues = np.array([o.cues for o in r.out[k:]])
+    away = cues[:, CUE_NAMES.index('readiness')] == 0.0  # from ~0.2 s into the turn
+    ph = r.phase('holding->offer_left')[k:]
+    assert cues[:, CUE_NAMES.index('disengaged')].max() == 0.0
+    assert away.sum() * DT > 0.8
+    assert np.ptp(ph[away]) < 0.01 and ph.min() >= ph[0]  # halted, and never went back
+    assert r.state('holding')[k:].max() < 0.5  # not back
+    r.run(lambda t: person(left=1.0), r.t + 2.0)
+    assert r.state('offer_left')[-1] > 0.9
+
+
 def test_walk_away_after_completed_reach_returns_to_holding():
     """At offer_left, the person turns away: the bidirectional edge brings the robot back."""
     r = holding_run()
