@@ -241,10 +241,17 @@ def divergence_latency(log: RunLog, counterfactual: RunLog, change: CueChange,
     return None
 
 
-def travel_towards(log: RunLog, change: CueChange, horizon: float = 5.0) -> float:
-    """Return how far (m) the end effector went on towards the person after an 'away' change."""
+def travel_towards(log: RunLog, change: CueChange, horizon: float = 5.0,
+                   until: Optional[float] = None) -> float:
+    """Return how far (m) the end effector went on towards the person after an 'away' change.
+
+    Counted while the person is away: up to `until` (the next cue change, when they offer a hand
+    again) or `horizon` seconds, whichever comes first. A reach resumed after they came back is
+    not "going on towards a person who turned away".
+    """
     start = int(np.searchsorted(log.t, change.t))
-    stop = int(np.searchsorted(log.t, change.t + horizon))
+    end = change.t + horizon if until is None else min(until, change.t + horizon)
+    stop = int(np.searchsorted(log.t, end))
     if start >= len(log.t):
         return 0.0
     x = log.ee[start:max(stop, start + 1), 0]
@@ -305,11 +312,13 @@ def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dic
     reach_cols = [i for i, n in enumerate(log.edge_names)
                   if n.split('->')[0] == 'holding' and n.split('->')[1].startswith('offer_')]
     reactions = []
-    for change in log.cue_changes:
+    for k, change in enumerate(log.cue_changes):
         entry = {'t': change.t, 'cue': change.kind,
                  'latency_s': reaction_latency(log, change)}
         if change.kind == 'away':
-            entry['travel_towards_person_m'] = travel_towards(log, change)
+            later = log.cue_changes[k + 1:]
+            entry['travel_towards_person_m'] = travel_towards(
+                log, change, until=later[0].t if later else None)
         reactions.append(entry)
     return {
         'outcome': outcome_from_events(log.events, final_holder),

@@ -75,6 +75,9 @@ def test_travel_towards_person_after_turn_away():
     ee = np.stack([x, np.zeros_like(t), np.full_like(t, 0.3)], axis=1)
     log = _log(t, ee)
     assert an.travel_towards(log, an.CueChange(1.0, 'away')) == pytest.approx(0.05, abs=1e-3)
+    # counted only while the person is away: they came back at 1.25 s (sin(pi / 4) of the 5 cm)
+    assert an.travel_towards(log, an.CueChange(1.0, 'away'), until=1.25) == pytest.approx(
+        0.05 * np.sin(np.pi / 4), abs=1e-3)
 
 
 def test_path_length_and_jerk_integral():
