@@ -7,14 +7,19 @@ scenarios are generated, with the same person and geometry as ``config/scenarios
 - ``switch``: the left hand comes out (the first offer, at 7.15 s); ``delay`` seconds later the
   person pulls it back and offers the right hand.
 - ``glance``: the left hand comes out; ``delay`` seconds later the person turns away (the hand
-  stays out), and ``absence`` seconds later turns back to the robot. The handover is to the left.
+  stays out), and ``absence`` seconds (1 s) later turns back to the robot. The handover is to the
+  left.
+- ``absence``: the ``glance`` at a delay of 0.5 s, for absences from a glance to turning away for
+  good (``--absences``): where the robot's patience (``cues.disengage_after``) ends.
 
 Each scenario runs with both behaviours in lock step (:func:`psm_tools.lockstep.run_scenario`),
 the same runner as ``psm-handover-eval``. Per run the table has: the reaction to the change of
-mind (the metric of the evaluation table), the handover duration from the first offer, the
-outcome and the largest limit ratio. The figure plots both against the delay.
+mind (the metric of the evaluation table), the handover duration from the first offer, how far
+the hand went on towards a person who looked away, the outcome and the largest limit ratio. The
+figure plots reaction and duration against the delay (the absence for ``absence``).
 
-    psm-handover-sweep --out results/sweep [--delays 0.3 0.5 0.7 0.9 1.1 1.3] [--jobs 2]
+    psm-handover-sweep --out results/sweep [--delays 0.3 0.5 0.7 0.9 1.1 1.3]
+                       [--absences 0.5 1 2 3 4] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -29,16 +34,21 @@ from typing import Optional, Sequence
 
 from psm_tools.evaluate import format_cell
 
-__all__ = ['switch_scenario', 'glance_scenario', 'run_sweep', 'main']
+__all__ = ['switch_scenario', 'glance_scenario', 'sweep_work', 'sweep_table', 'run_sweep',
+           'main']
 
 #: When the first offer is made: the left hand is half out (extension cue 0.5) at this time.
 FIRST_OFFER = 7.15
 DEFAULT_DELAYS = (0.3, 0.5, 0.7, 0.9, 1.1, 1.3)
+#: s: the look-away durations of the ``absence`` family, and its delay after the first offer
+DEFAULT_ABSENCES = (0.5, 1.0, 2.0, 3.0, 4.0)
+ABSENCE_DELAY = 0.5
+GLANCE_ABSENCE = 1.0
 #: s: the shortest delay (the hands take 0.3 s to come out or to cross)
 MIN_DELAY = 0.3
-FAMILIES = ('switch', 'glance')
+FAMILIES = ('switch', 'glance', 'absence')
 BEHAVIOURS = ('psm', 'fsm')
-COLUMNS = ['family', 'delay_s', 'behaviour', 'outcome', 'ok', 'reaction_change_s',
+COLUMNS = ['family', 'delay_s', 'absence_s', 'behaviour', 'outcome', 'ok', 'reaction_change_s',
            'handover_duration_s', 'travel_after_away_m', 'max_limit_ratio']
 
 
@@ -80,7 +90,7 @@ def glance_scenario(delay: float, absence: float = 1.0) -> dict:
     frames = _first_offer() + [{'t': t, 'yaw': math.pi}, {'t': round(t + 0.5, 6), 'yaw': 0.0},
                                {'t': back, 'yaw': 0.0},
                                {'t': round(back + 0.5, 6), 'yaw': math.pi}]
-    return {'name': f'glance_{delay:g}', 'duration': back + 9.0, 'seed': 0,
+    return {'name': f'glance_{delay:g}_away_{absence:g}', 'duration': back + 9.0, 'seed': 0,
             'person': {'start': _start()}, 'timeline': frames, 'expect': {'outcome': 'left'}}
 
 
@@ -88,11 +98,12 @@ def _job(args) -> dict:
     from psm_tools.evaluate import change_of_mind_reaction
     from psm_tools.lockstep import run_scenario
     from sim_bridge.human import scenario_from_dict
-    family, delay, behaviour = args
-    data = switch_scenario(delay) if family == 'switch' else glance_scenario(delay)
+    family, delay, absence, behaviour = args
+    data = switch_scenario(delay) if family == 'switch' else glance_scenario(delay, absence)
     m = run_scenario(scenario_from_dict(data), behaviour=behaviour).metrics
     away = [r.get('travel_towards_person_m') for r in m['reactions'] if r['cue'] == 'away']
-    return {'family': family, 'delay_s': delay, 'behaviour': behaviour, 'outcome': m['outcome'],
+    return {'family': family, 'delay_s': delay, 'absence_s': absence, 'behaviour': behaviour,
+            'outcome': m['outcome'],
             'ok': 'yes' if m['outcome'] == data['expect']['outcome'] else 'NO',
             'reaction_change_s': change_of_mind_reaction(m),
             'handover_duration_s': m['handover_duration_s'],
@@ -100,57 +111,75 @@ def _job(args) -> dict:
             'max_limit_ratio': max(m['limit_ratio'].values())}
 
 
+def _key(row: dict) -> tuple:
+    """Return the scenario of a row: family, delay and absence (None for a switch)."""
+    return row['family'], row['delay_s'], row.get('absence_s')
+
+
+def _swept(row: dict) -> float:
+    """Return the swept value of a row: the absence for ``absence``, else the delay."""
+    return row['absence_s'] if row['family'] == 'absence' else row['delay_s']
+
+
 def sweep_table(rows: Sequence[dict]) -> str:
-    """Return the markdown table of the sweep, with the PSM/FSM ratios per delay."""
-    lines = ['| family | delay (s) | reaction psm / fsm (s) | ratio | '
-             'duration psm / fsm (s) | shorter by | outcomes psm / fsm |', '|---' * 7 + '|']
-    by = {(r['family'], r['delay_s'], r['behaviour']): r for r in rows}
+    """Return the markdown table of the sweep, with the PSM/FSM ratios per scenario."""
+    lines = ['| family | delay (s) | away (s) | reaction psm / fsm (s) | ratio | '
+             'duration psm / fsm (s) | shorter by | travel while away psm / fsm (cm) | '
+             'outcomes psm / fsm |', '|---' * 9 + '|']
+    by = {_key(r) + (r['behaviour'],): r for r in rows}
     for family in FAMILIES:
-        for delay in sorted({r['delay_s'] for r in rows if r['family'] == family}):
-            p, f = by.get((family, delay, 'psm')), by.get((family, delay, 'fsm'))
+        keys = sorted({_key(r) for r in rows if r['family'] == family},
+                      key=lambda k: (k[1], k[2] or 0.0))
+        for key in keys:
+            p, f = by.get(key + ('psm',)), by.get(key + ('fsm',))
             if p is None or f is None:
                 continue
             rp, rf = p['reaction_change_s'], f['reaction_change_s']
             ratio = f'{rf / rp:.1f}x' if rp and rf is not None and math.isfinite(rf) else '–'
             dp, df = p['handover_duration_s'], f['handover_duration_s']
             shorter = f'{1 - dp / df:.0%}' if dp is not None and df else '–'
-            lines.append(f'| {family} | {delay:g} | {format_cell(rp)} / {format_cell(rf)} | '
-                         f'{ratio} | {format_cell(dp)} / {format_cell(df)} | {shorter} | '
-                         f'{p["outcome"]} / '
-                         f'{f["outcome"]} |')
+            tp, tf = p.get('travel_after_away_m'), f.get('travel_after_away_m')
+            travel = ('–' if tp is None or tf is None
+                      else f'{100 * tp:.1f} / {100 * tf:.1f}')
+            away = '–' if key[2] is None else f'{key[2]:g}'
+            lines.append(f'| {family} | {key[1]:g} | {away} | {format_cell(rp)} / '
+                         f'{format_cell(rf)} | {ratio} | {format_cell(dp)} / {format_cell(df)} | '
+                         f'{shorter} | {travel} | {p["outcome"]} / {f["outcome"]} |')
     return '\n'.join(lines)
 
 
 def plot_sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
-    """Plot reaction and handover duration against the delay, per family and behaviour."""
+    """Plot reaction and handover duration against the swept value, per family and behaviour."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    families = [f for f in FAMILIES if any(r['family'] == f for r in rows)]
+    fig, axes = plt.subplots(2, len(families), figsize=(5.5 * len(families), 7), squeeze=False)
     style = {'psm': dict(color='tab:blue', marker='o', label='phase-state machine'),
              'fsm': dict(color='tab:orange', marker='s', label='discrete baseline (fsm)')}
-    for col, family in enumerate(FAMILIES):
+    titles = {'switch': 'switch to the right hand', 'glance': 'turn away for 1 s, then back',
+              'absence': f'turn away at {ABSENCE_DELAY:g} s, for a while'}
+    for col, family in enumerate(families):
         for b in BEHAVIOURS:
             sel = sorted((r for r in rows if r['family'] == family and r['behaviour'] == b),
-                         key=lambda r: r['delay_s'])
-            d = [r['delay_s'] for r in sel]
+                         key=_swept)
+            d = [_swept(r) for r in sel]
             react = [r['reaction_change_s'] for r in sel]
             react = [math.nan if v is None or math.isinf(v) else v for v in react]
             dur = [math.nan if r['handover_duration_s'] is None else r['handover_duration_s']
                    for r in sel]
             axes[0, col].plot(d, react, **style[b])
             axes[1, col].plot(d, dur, **style[b])
-        what = ('switch to the right hand' if family == 'switch'
-                else 'turn away for 1 s, then back')
-        axes[0, col].set_title(f'{family}: {what}', fontsize=10)
+        axes[0, col].set_title(f'{family}: {titles[family]}', fontsize=10)
         axes[0, col].set_ylabel('reaction (s)')
         axes[1, col].set_ylabel('handover duration from first offer (s)')
-        axes[1, col].set_xlabel('delay of the change of mind after the first offer (s)')
+        axes[1, col].set_xlabel('time away (s)' if family == 'absence' else
+                                'delay of the change of mind after the first offer (s)')
         for ax in axes[:, col]:
             ax.grid(alpha=0.3)
             ax.set_ylim(bottom=0)
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle('Change of mind at different moments of the reach')
+    fig.suptitle('Change of mind at different moments of the reach, and for different times')
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -158,15 +187,32 @@ def plot_sweep(rows: Sequence[dict], path: pathlib.Path) -> pathlib.Path:
     return path
 
 
+def sweep_work(delays: Sequence[float] = DEFAULT_DELAYS,
+               absences: Sequence[float] = DEFAULT_ABSENCES,
+               families: Sequence[str] = FAMILIES) -> list:
+    """Return the runs of a sweep: (family, delay, absence or None, behaviour) tuples."""
+    scenarios = []
+    for f in families:
+        if f == 'switch':
+            scenarios += [(f, float(d), None) for d in delays]
+        elif f == 'glance':
+            scenarios += [(f, float(d), GLANCE_ABSENCE) for d in delays]
+        else:
+            scenarios += [(f, ABSENCE_DELAY, float(a)) for a in absences]
+    return [s + (b,) for s in scenarios for b in BEHAVIOURS]
+
+
 def run_sweep(out: pathlib.Path, delays: Sequence[float] = DEFAULT_DELAYS, jobs: int = 2,
-              families: Sequence[str] = FAMILIES) -> list:
+              families: Sequence[str] = FAMILIES,
+              absences: Sequence[float] = DEFAULT_ABSENCES) -> list:
     """Run the sweep; write ``sweep.csv``, ``sweep.md`` and ``sweep.png`` into ``out``."""
-    work = [(f, float(d), b) for f in families for d in delays for b in BEHAVIOURS]
+    work = sweep_work(delays, absences, families)
     rows = []
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
         for k, row in enumerate(pool.map(_job, work), 1):
             rows.append(row)
-            print(f'[{k}/{len(work)}] {row["family"]} delay {row["delay_s"]:g} s '
+            away = '' if row['absence_s'] is None else f', away {row["absence_s"]:g} s'
+            print(f'[{k}/{len(work)}] {row["family"]} delay {row["delay_s"]:g} s{away} '
                   f'{row["behaviour"]}: {row["outcome"]}, '
                   f'reaction {format_cell(row["reaction_change_s"])} s, '
                   f'duration {format_cell(row["handover_duration_s"])} s', file=sys.stderr,
@@ -189,12 +235,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--out', required=True, help='output folder')
     parser.add_argument('--delays', type=float, nargs='+', default=list(DEFAULT_DELAYS),
                         help='delays (s) of the change of mind after the first offer')
+    parser.add_argument('--absences', type=float, nargs='+', default=list(DEFAULT_ABSENCES),
+                        help='times away (s) of the absence family')
     parser.add_argument('--families', nargs='+', choices=FAMILIES, default=list(FAMILIES))
     parser.add_argument('--jobs', type=int, default=2, help='parallel runs')
     args = parser.parse_args(argv)
     if any(not (MIN_DELAY <= d <= 5.0) for d in args.delays):
         parser.error(f'--delays: every delay must be in [{MIN_DELAY}, 5] s')
-    run_sweep(pathlib.Path(args.out), args.delays, args.jobs, args.families)
+    if any(not (0.0 < a <= 30.0) for a in args.absences):
+        parser.error('--absences: every time away must be in (0, 30] s')
+    run_sweep(pathlib.Path(args.out), args.delays, args.jobs, args.families, args.absences)
     print(f'results in {args.out}', file=sys.stderr)
     return 0
 

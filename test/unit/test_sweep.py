@@ -39,23 +39,37 @@ def test_glance_scenario_turns_away_and_back(delay):
 
 
 def test_table_ratios_and_never():
-    rows = [{'family': 'switch', 'delay_s': 0.5, 'behaviour': 'psm', 'outcome': 'right',
-             'reaction_change_s': 0.2, 'handover_duration_s': 2.0},
-            {'family': 'switch', 'delay_s': 0.5, 'behaviour': 'fsm', 'outcome': 'right',
-             'reaction_change_s': 0.8, 'handover_duration_s': 4.0},
-            {'family': 'glance', 'delay_s': 0.5, 'behaviour': 'psm', 'outcome': 'left',
-             'reaction_change_s': 0.2, 'handover_duration_s': None},
-            {'family': 'glance', 'delay_s': 0.5, 'behaviour': 'fsm', 'outcome': 'none',
-             'reaction_change_s': math.inf, 'handover_duration_s': None}]
+    rows = [{'family': 'switch', 'delay_s': 0.5, 'absence_s': None, 'behaviour': 'psm',
+             'outcome': 'right', 'reaction_change_s': 0.2, 'handover_duration_s': 2.0},
+            {'family': 'switch', 'delay_s': 0.5, 'absence_s': None, 'behaviour': 'fsm',
+             'outcome': 'right', 'reaction_change_s': 0.8, 'handover_duration_s': 4.0},
+            {'family': 'glance', 'delay_s': 0.5, 'absence_s': 1.0, 'behaviour': 'psm',
+             'outcome': 'left', 'reaction_change_s': 0.2, 'handover_duration_s': None,
+             'travel_after_away_m': 0.012},
+            {'family': 'glance', 'delay_s': 0.5, 'absence_s': 1.0, 'behaviour': 'fsm',
+             'outcome': 'none', 'reaction_change_s': math.inf, 'handover_duration_s': None,
+             'travel_after_away_m': 0.1}]
     table = sweep.sweep_table(rows)
-    assert '| switch | 0.5 | 0.20 / 0.80 | 4.0x | 2.00 / 4.00 | 50% | right / right |' in table
-    assert '| glance | 0.5 | 0.20 / never | – | – / – | – | left / none |' in table
+    assert ('| switch | 0.5 | – | 0.20 / 0.80 | 4.0x | 2.00 / 4.00 | 50% | – | right / right |'
+            in table)
+    assert ('| glance | 0.5 | 1 | 0.20 / never | – | – / – | – | 1.2 / 10.0 | left / none |'
+            in table)
+
+
+def test_work_covers_every_family_with_both_behaviours():
+    work = sweep.sweep_work(delays=[0.3, 0.5], absences=[1.0, 3.0])
+    assert len(work) == 2 * (2 + 2 + 2)
+    assert ('switch', 0.3, None, 'fsm') in work and ('glance', 0.5, 1.0, 'psm') in work
+    assert ('absence', sweep.ABSENCE_DELAY, 3.0, 'psm') in work
 
 
 def test_bad_delays_are_refused(capsys):
     with pytest.raises(SystemExit):
         sweep.main(['--out', '/tmp/unused', '--delays', '0.1'])
     assert '--delays' in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        sweep.main(['--out', '/tmp/unused', '--absences', '0'])
+    assert '--absences' in capsys.readouterr().err
     with pytest.raises(ValueError, match='delay'):
         sweep.switch_scenario(0.1)
     with pytest.raises(ValueError, match='absence'):
