@@ -123,7 +123,8 @@ def _suite_job(args):
 
 
 def run_suite(directory: str, out: pathlib.Path, jobs: int, behaviours=BEHAVIOURS,
-              figure_scenarios: Sequence[str] = ('switch_left_to_right', 'turn_away')) -> list:
+              figure_scenarios: Sequence[str] = ('switch_left_to_right', 'turn_away',
+                                                 'glance_away')) -> list:
     """Run every scenario of `directory` with every behaviour; write tables and figures."""
     from psm_tools.plots import plot_activations_phases, plot_comparison
     files = sorted(str(p) for p in pathlib.Path(directory).glob('*.yaml'))
