@@ -69,6 +69,10 @@ class _Hand:
     ready_peak: float = 0.0                 # highest readiness since the hand came out
 
 
+#: m: an opening the interlock holds back counts as a refused release from this size on
+RELEASE_REQUEST_MIN = 1e-3
+
+
 class HandoverController:
     """Mix the graph's motion components by Λ and filter them into Panda joint commands.
 
@@ -127,6 +131,9 @@ class HandoverController:
         self._gripper_measured: float | None = None
         self._object = False        # an object was detected between the fingers, not released
         self.release_blocked = 0    # ticks the release interlock kept the gripper from opening
+        #: the last tick's gripper command asked to open (by more than RELEASE_REQUEST_MIN) and
+        #: the release interlock held it closed
+        self.release_refused = False
         self.rejected = 0
 
     # ------------------------------------------------------------------ inputs
@@ -355,7 +362,11 @@ class HandoverController:
         vel = res.velocity
         grip = float(wn @ np.array(grips))
         self._update_object()
+        self.release_refused = False
         if grip > self._gripper and not self._release_allowed():
+            # refused: a release asked for a real opening (the mixed holding-state goals ask
+            # for a fraction of a millimetre now and then, which is not a release)
+            self.release_refused = grip > self._gripper + RELEASE_REQUEST_MIN
             grip = self._gripper
             self.release_blocked += 1
         self._rate_limit_gripper(grip)
@@ -368,6 +379,7 @@ class HandoverController:
         if dt is not None and abs(dt - self.dt) > 1e-6 * self.dt:
             raise ValueError(f'dt must be the command period {self.dt} s, got {dt}')
         self._time += self.dt
+        self.release_refused = False
         q, dq, ddq = self.filter.hold()
         nan = np.full(7, np.nan)
         return ControllerOutput(q, dq, ddq, self._gripper, nan, nan, {}, True)

@@ -38,7 +38,7 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Bool, Float64MultiArray, String
 
 #: Arm and gripper commands: reliable, keep last 100 (400 ms at 250 Hz).
 COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -122,8 +122,9 @@ class HandoverControllerNode(Node):
 
     Publications (every tick once a joint state has arrived): the arm command
     (Float64MultiArray, 7 positions), the gripper command (Float64MultiArray, 1 opening per
-    finger, m), ``/robot/tcp_pose`` (PoseStamped, FK of the measured joints); ``/diagnostics``
-    every ``diagnostics_period``.
+    finger, m), ``/robot/tcp_pose`` (PoseStamped, FK of the measured joints);
+    ``/handover/release_refused`` (Bool, transient local, on change: the release interlock holds
+    the gripper closed); ``/diagnostics`` every ``diagnostics_period``.
     """
 
     def __init__(self, **kwargs) -> None:
@@ -212,6 +213,9 @@ class HandoverControllerNode(Node):
                                               self.cfg.gripper_command_topic, COMMAND_QOS)
         self.pub_tcp = self.create_publisher(PoseStamped, self.cfg.tcp_pose_topic, RELIABLE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
+        # the release interlock's state, on change (latched: a late subscriber gets the last)
+        self.pub_refused = self.create_publisher(Bool, conv.RELEASE_REFUSED_TOPIC, LATCHED_QOS)
+        self._refused: Optional[bool] = None
         sub = self.create_subscription
         self.subs = [
             sub(String, '/psm/graph', self._on_graph, LATCHED_QOS),
@@ -439,6 +443,9 @@ class HandoverControllerNode(Node):
         self.last = out
         self.pub_arm.publish(cc.set_command(self._msg_arm, out.q_cmd))
         self.pub_grip.publish(cc.set_command(self._msg_grip, np.array([out.gripper])))
+        if core.release_refused is not self._refused:
+            self._refused = core.release_refused
+            self.pub_refused.publish(Bool(data=self._refused))
         self.ticks += 1
         self._diag_ticks += 1
         self.held_ticks += int(out.held)

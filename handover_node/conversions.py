@@ -21,7 +21,12 @@ __all__ = [
     'stamp_to_sec', 'clock_now_ns', 'pose_to_tuple', 'make_matrix_msg', 'set_matrix',
     'matrix_from_msg', 'make_joint_state', 'set_joint_state', 'graph_msg', 'graph_from_msg',
     'diagnostics_msg', 'MATRIX_DIMS', 'SerializedMessage', 'SerializedString', 'TickMessages',
+    'RELEASE_REFUSED_TOPIC',
 ]
+
+#: std_msgs/Bool, latched, from handover_controller to psm_node: true while the release
+#: interlock holds the gripper closed (published on change)
+RELEASE_REFUSED_TOPIC = '/handover/release_refused'
 
 #: Layout labels of the n x n outputs: row = successor j, column = predecessor i (T[j, i]).
 MATRIX_DIMS = ('successor', 'predecessor')

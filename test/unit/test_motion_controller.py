@@ -250,3 +250,36 @@ def test_offer_goal_holds_while_the_hand_is_not_offered(config, library):
     with pytest.raises(ValueError, match='finite'):
         c.set_cues({'readiness': float('nan'), 'extension_left': 1.0})
     c.set_cues({'unrelated': 1.0})  # names it does not use are ignored
+
+
+def _release_run(c, hand):
+    """The sweep with an object (5 cm) between the fingers from the grasp on; ``hand``: the
+    perceived left hand or None. Return (t, release_refused, gripper command) per tick."""
+    rows, cmd = [], c.config.gripper.open
+    for t, lam, phi, dphi in handover_sweep(side='left'):
+        c.set_hand_positions(left=hand, right=None)
+        c.set_measured_gripper(max(cmd, 0.025) if t > 4.0 else cmd)
+        out = c.tick(lam, phi, dphi)
+        cmd = out.gripper
+        rows.append((t, c.release_refused, out.gripper))
+    return rows
+
+
+def test_release_interlock_refuses_without_a_hand_and_says_so(config, library):
+    """No hand at the gripper: the release may not open it, and release_refused tells it."""
+    c = make(config, library)
+    rows = _release_run(c, None)
+    assert not any(r for t, r, _ in rows if t < 10.0)     # no release asked before t = 10
+    assert any(r for t, r, _ in rows if 10.0 < t < 10.5)
+    assert max(g for t, _, g in rows if t > 10.0) < 1e-9  # kept closed: the object stays
+    assert c.holding_object and c.release_blocked > 0
+    c.hold()
+    assert not c.release_refused                          # a hold asks for no release
+
+
+def test_release_interlock_lets_a_hand_at_the_gripper_take_it(config, library):
+    """The hand where the gripper offers: never refused, the gripper opens."""
+    c = make(config, library)
+    rows = _release_run(c, np.array([0.60, -0.20, 0.40]))
+    assert not any(r for _, r, _ in rows)
+    assert max(g for t, _, g in rows if t > 10.0) == pytest.approx(0.04, abs=5e-4)
