@@ -96,6 +96,12 @@ handover:
   # without a contact).
   release_latch_phase: 0.05
   release_greediness: 1.0
+  # A latched release that the controller's release interlock refuses (the gripper would open
+  # with no hand at it: /handover/release_refused) for release_block_time seconds while the hand
+  # of that side is away is reversed to its offer: home's greediness is blocked_greediness until
+  # the offer dominates again or the hand is back. A handover counted for it is taken back.
+  release_block_time: 0.1
+  blocked_greediness: -1.0
   # The discrete baseline (behaviour fsm) reads each cue as a condition, 1 at or above this and
   # 0 below, like a state machine's guards ("left hand out"). 0: it sees the graded cues and
   # commits at the first trace of a drive (its hair-trigger variant).

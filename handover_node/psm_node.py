@@ -32,7 +32,7 @@ from rcl_interfaces.msg import (FloatingPointRange, ParameterDescriptor, Paramet
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Bool, Float64MultiArray, String
 
 __all__ = ['PSMNode', 'main', 'CUE_PARAMETER_RANGES']
 
@@ -72,7 +72,9 @@ class PSMNode(Node):
     ``cues.<threshold>`` and ``gains.<name>`` (run time).
 
     Subscriptions: ``/human/torso``, ``/human/left_hand``, ``/human/right_hand`` (PoseStamped,
-    best effort), ``/robot/tcp_pose`` (PoseStamped, reliable).
+    best effort), ``/robot/tcp_pose`` (PoseStamped, reliable), ``/handover/release_refused``
+    (Bool, transient local: the controller's release interlock holds the gripper closed; a begun
+    release it blocks is reversed to its offer).
 
     Publications (every tick): ``/psm/activations``, ``/psm/phases`` (Float64MultiArray n x n,
     dims successor x predecessor), ``/psm/named`` (JointState), ``/psm/cues`` (JointState),
@@ -157,6 +159,9 @@ class PSMNode(Node):
             qos = RELIABLE_QOS if which == 'tcp' else SENSOR_QOS
             self.subs.append(self.create_subscription(
                 PoseStamped, topic, lambda msg, w=which: self._on_pose(w, msg), qos))
+        self.subs.append(self.create_subscription(Bool, conv.RELEASE_REFUSED_TOPIC,
+                                                  self._on_release_refused, LATCHED_QOS))
+        self.release_refused = False
 
         self.ticks = 0
         self.overruns = 0
@@ -218,6 +223,12 @@ class PSMNode(Node):
         for name, value in gain_changes.items():
             self.core.set_gain(name, value)
         return SetParametersResult(successful=True)
+
+    def _on_release_refused(self, msg: Bool) -> None:
+        """Take the controller's release interlock state (since its arrival, node clock)."""
+        self.release_refused = bool(msg.data)
+        now = conv.clock_now_ns(self._node_clock) * 1e-9
+        self.core.set_release_refused(self.release_refused, now)
 
     def _on_pose(self, which: str, msg: PoseStamped) -> None:
         """Convert a pose and hand it to the core (rejections are counted by the core)."""
@@ -294,6 +305,8 @@ class PSMNode(Node):
         values['tick.overruns'] = self.overruns
         values.update(self.pose_latency.diagnostic_values())
         values['handovers'] = self.core.handovers
+        values['release.refused'] = self.release_refused
+        values['release.blocked'] = self.core.blocked_releases
         values['behaviour'] = self.core.behaviour
         self._diag_ticks = 0
         self._tick_sum = 0.0

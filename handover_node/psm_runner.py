@@ -67,6 +67,8 @@ class HandoverConfig:
     fsm_cue_threshold: float = 0.5
     release_latch_phase: float = 0.05
     release_greediness: float = 1.0
+    release_block_time: float = 0.1
+    blocked_greediness: float = -1.0
 
     def __post_init__(self) -> None:
         """Validate the types of the blocks; the graph and mapping are checked when built."""
@@ -83,7 +85,10 @@ class HandoverConfig:
                 ('done_greediness', math.isfinite, 'a finite number'),
                 ('fsm_cue_threshold', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
                 ('release_latch_phase', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
-                ('release_greediness', math.isfinite, 'a finite number')):
+                ('release_greediness', math.isfinite, 'a finite number'),
+                ('release_block_time', lambda v: 0.0 <= v <= 10.0, 'a number in [0, 10] s'),
+                ('blocked_greediness', lambda v: math.isfinite(v) and v < 0.0,
+                 'a negative number')):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not ok(value):
                 raise ConfigError(f'handover.{name}: expected {expected}, got {value!r}')
@@ -111,7 +116,7 @@ class HandoverConfig:
             raise ConfigError('handover: expected a mapping')
         allowed = {'max_handovers', 'home', 'release_states', 'start_transitions', 'count_phase',
                    'done_greediness', 'fsm_cue_threshold', 'release_latch_phase',
-                   'release_greediness'}
+                   'release_greediness', 'release_block_time', 'blocked_greediness'}
         for key in book:
             if key not in allowed:
                 raise ConfigError(f'handover.{key}: unknown key (known: '
@@ -282,9 +287,17 @@ class HandoverPSM:
         self._release_edges = {f'{s}->{config.home}': s for s in config.release_states
                                if f'{s}->{config.home}' in self.edge_names}
         self._counting = False
+        self._previous_handover: Optional[str] = None
         self._home_index = self.states.index(config.home)
         #: a release has begun: home's greediness is held at release_greediness until it ends
         self.release_latched = False
+        self._latched_side: Optional[str] = None  # the release state of the latched release
+        #: the controller's release interlock holds the gripper closed, since this time (s)
+        self._refused_since: Optional[float] = None
+        #: a latched release the interlock blocked is being reversed to its offer (home's
+        #: greediness blocked_greediness) until the hand is back or the offer dominates again
+        self.release_blocked = False
+        self.blocked_releases = 0
         self.handovers = 0
         self.last_handover: Optional[str] = None
         self.now: Optional[float] = None
@@ -305,6 +318,20 @@ class HandoverPSM:
                    quat_xyzw: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> Optional[str]:
         """Offer the robot TCP position; return the rejection reason or None if accepted."""
         return self.cue_estimator.update('tcp', pos, quat_xyzw, stamp, frame_id)
+
+    def set_release_refused(self, refused: bool, stamp: float) -> None:
+        """Tell whether the controller's release interlock holds the gripper closed now.
+
+        ``stamp`` (s, the clock of :meth:`tick`) is when this became so. A release that has
+        begun but is refused for ``release_block_time`` while the hand is away is reversed to
+        its offer instead of ending at home with the object still in the gripper.
+        """
+        if not math.isfinite(stamp):
+            raise ValueError(f'stamp: expected a finite time, got {stamp!r}')
+        if not refused:
+            self._refused_since = None
+        elif self._refused_since is None:
+            self._refused_since = float(stamp)
 
     def set_cue_config(self, cue_config: CueConfig) -> None:
         """Replace the cue thresholds (run-time parameter change)."""
@@ -331,15 +358,18 @@ class HandoverPSM:
         if self._guard_threshold > 0.0:
             th = self._guard_threshold
             seen = {k: (1.0 if v >= th else 0.0) for k, v in cues.items()}
+        self._check_blocked(now, cues)
         done = self.handovers >= self.config.max_handovers
-        latched = self.release_latched
-        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done, latched)
+        latched, blocked = self.release_latched, self.release_blocked
+        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done, latched, blocked)
         changed = key != self._inputs_key
         if changed:
             self._inputs_key = key
             bias, greed = self.mapping.evaluate(seen)
             if latched:
                 greed[self._home_index] = self.config.release_greediness
+            elif blocked:
+                greed[self._home_index] = self.config.blocked_greediness
             if done:
                 bias[self._start_edges] = 0.0
                 greed[self._start_targets] = self.config.done_greediness
@@ -391,21 +421,53 @@ class HandoverPSM:
             edge_phase_velocities=dphi, state_activations=st, dominant=dominant,
             handovers=self.handovers, last_handover=self.last_handover, cells=cells[1])
 
+    def _check_blocked(self, now: float, cues: Dict[str, float]) -> None:
+        """Turn a latched release the interlock refuses into a blocked one, or end a block.
+
+        Blocked: the release was latched, the interlock has refused to open the gripper for
+        ``release_block_time`` and the hand of that side is not at the gripper (contact < 0.5).
+        A handover already counted for it is taken back. The block ends once that hand is at the
+        gripper again (the mapping then drives the release anew) or, in :meth:`_count`, once
+        the machine has settled back in the offer (activation 0.99) or gone elsewhere.
+        """
+        side = self._latched_side
+        if self.release_latched and self._refused_since is not None and side is not None:
+            contact = cues.get('contact_' + side.rsplit('_', 1)[-1], 0.0)
+            if now - self._refused_since >= self.config.release_block_time and contact < 0.5:
+                self.release_latched = False
+                self.release_blocked = True
+                self.blocked_releases += 1
+                if self._counting:
+                    self._counting = False
+                    self.handovers -= 1
+                    self.last_handover = self._previous_handover
+        elif self.release_blocked and side is not None:
+            if cues.get('contact_' + side.rsplit('_', 1)[-1], 0.0) >= 0.5:
+                self.release_blocked = False
+
     def _count(self, dominant: Sequence[Any]) -> None:
         """Count a handover once per run of a dominant release transition past count_phase.
 
         Also latches a begun release (dominant past ``release_latch_phase``) until it has
-        settled in ``home`` (activation 0.99) or another transition or state dominates.
+        settled in ``home`` (activation 0.99) or another transition or state dominates. A
+        blocked release (:meth:`_check_blocked`) is neither latched nor counted while it is
+        reversed.
         """
         kind, name, act, phase = dominant
         if kind == 'transition' and name in self._release_edges:
+            if self.release_blocked:
+                return  # reversing to the offer: neither latched nor counted
             if phase is not None and phase >= self.config.release_latch_phase:
                 self.release_latched = True
+                self._latched_side = self._release_edges[name]
             if not self._counting and phase is not None and phase >= self.config.count_phase:
                 self._counting = True
+                self._previous_handover = self.last_handover
                 self.handovers += 1
                 self.last_handover = self._release_edges[name]
         else:
             self._counting = False
+            if not (kind == 'state' and name == self._latched_side and act < 0.99):
+                self.release_blocked = False  # back at the offer (settled), or elsewhere
             if not (kind == 'state' and name == self.config.home and act < 0.99):
                 self.release_latched = False

@@ -154,6 +154,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         ctl.set_cues(dict(zip(CUE_NAMES, out.cues.tolist())))
         ctl.set_measured_gripper(float(sim.joint_positions()[7]))
         cmd = ctl.tick(out.activations, out.phases, out.phase_velocities)
+        runner.set_release_refused(ctl.release_refused, t)
         sim.set_arm_command(cmd.q_cmd, feedforward.update(cmd.q_cmd, t))
         sim.set_gripper_command(cmd.gripper)
         sim.step(substeps)

@@ -12,7 +12,9 @@ import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from handover_node.conversions import matrix_from_msg
+from handover_node.conversions import matrix_from_msg, RELEASE_REFUSED_TOPIC
+from handover_node.qos import LATCHED_QOS
+from std_msgs.msg import Bool
 from psm_tools.waiting import wait_for
 
 sys.path.insert(0, str(__import__('pathlib').Path(__file__).resolve().parent))
@@ -147,6 +149,20 @@ def test_bad_input_is_counted_and_stale_input_aborts(node_and_harness):
         later = h.named[k0:]
     assert max(m.effort[8 + 3] for m in later) < 0.6  # offer_left never completed
     assert wait_for(lambda: float(h.diagnostics[-1]['torso.age']) > 0.5, 3.0)
+
+
+def test_release_refused_reaches_the_core(node_and_harness):
+    """The controller's latched interlock state arrives over DDS and shows in /diagnostics."""
+    proc, h = node_and_harness
+    pub = h.node.create_publisher(Bool, RELEASE_REFUSED_TOPIC, LATCHED_QOS)
+    try:
+        for value in (True, False):
+            pub.publish(Bool(data=value))
+            assert wait_for(lambda: h.diagnostics and h.diagnostics[-1].get('release.refused')
+                            == str(value), 5.0), (h.diagnostics[-1:], proc.output)
+        assert h.diagnostics[-1]['release.blocked'] == '0'  # no release had begun
+    finally:
+        h.node.destroy_publisher(pub)
 
 
 def test_runtime_parameters(node_and_harness):

@@ -281,6 +281,48 @@ def test_a_begun_release_completes_when_the_contact_ends():
     assert r.out[-1].handovers == 1 and not r.psm.release_latched
 
 
+def test_a_release_the_interlock_refuses_goes_back_to_the_offer():
+    """The hand leaves as the release begins and the interlock keeps the gripper closed: the
+    release is reversed to the offer (no handover counted); with the hand back it completes."""
+    r = holding_run()
+    r.run(lambda t: person(left=1.0), 11.0)
+    hand = hand_position(1.1, 0.0, math.pi, 1.0, 'left')
+    far = np.array([0.3, 0.0, 0.4])
+    left_at = []
+
+    def tcp(t, psm):
+        """The controller's side: the hand leaves once the release has begun; refused then."""
+        if psm.release_latched and not left_at:
+            left_at.append(t)
+        away = bool(left_at) and t < left_at[0] + 4.0
+        psm.set_release_refused(away, t)
+        return far if away else hand + [0.0, 0.0, 0.05]
+    r.tcp = tcp
+    r.run(lambda t: person(left=1.0), r.t + 1.0)
+    assert left_at, 'the release never began'
+    r.run(lambda t: person(left=1.0), left_at[0] + 3.9)
+    k = np.searchsorted(r.times(), left_at[0])
+    assert r.psm.blocked_releases == 1 and not r.psm.release_latched
+    assert r.dominant() == 'offer_left' and r.state('offer_left')[-1] > 0.9
+    assert max(o.handovers for o in r.out[k:]) == 0
+    assert r.state('home')[k:].max() < 0.1
+    r.run(lambda t: person(left=1.0), left_at[0] + 10.0)  # the hand is back at the gripper
+    assert r.out[-1].handovers == 1 and r.out[-1].last_handover == 'offer_left'
+    assert r.dominant() == 'home' and r.psm.blocked_releases == 1
+
+
+def test_a_refusal_without_a_begun_release_changes_nothing():
+    """A refusal while offering (no release latched) neither blocks nor moves the machine."""
+    r = holding_run()
+    r.run(lambda t: person(left=1.0), 11.0)
+    r.psm.set_release_refused(True, r.t)
+    r.run(lambda t: person(left=1.0), 14.0)
+    assert r.psm.blocked_releases == 0 and not r.psm.release_blocked
+    assert r.state('offer_left')[-1] > 0.99
+    with pytest.raises(ValueError, match='stamp'):
+        r.psm.set_release_refused(True, math.nan)
+
+
 def test_deterministic():
     """Two identical runs from scratch give identical outputs."""
     a = Run().run(lambda t: person(left=float(t > 4.0)), 9.0)
