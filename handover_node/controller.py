@@ -69,7 +69,8 @@ class _Hand:
     ready_peak: float = 0.0                 # highest readiness since the hand came out
 
 
-#: m: an opening the interlock holds back counts as a refused release from this size on
+#: m: an opening the interlock holds back counts as a refused release from this size on, and
+#: fingers this much wider than commanded are held apart by the object
 RELEASE_REQUEST_MIN = 1e-3
 
 
@@ -131,8 +132,8 @@ class HandoverController:
         self._gripper_measured: float | None = None
         self._object = False        # an object was detected between the fingers, not released
         self.release_blocked = 0    # ticks the release interlock kept the gripper from opening
-        #: the last tick's gripper command asked to open (by more than RELEASE_REQUEST_MIN) and
-        #: the release interlock held it closed
+        #: the last tick's gripper command asked to open (by more than RELEASE_REQUEST_MIN), the
+        #: object still held the fingers apart, and the release interlock held the gripper
         self.release_refused = False
         self.rejected = 0
 
@@ -364,9 +365,13 @@ class HandoverController:
         self._update_object()
         self.release_refused = False
         if grip > self._gripper and not self._release_allowed():
-            # refused: a release asked for a real opening (the mixed holding-state goals ask
-            # for a fraction of a millimetre now and then, which is not a release)
-            self.release_refused = grip > self._gripper + RELEASE_REQUEST_MIN
+            # refused: a release asked for a real opening while the object still holds the
+            # fingers apart. The mixed holding goals ask for a fraction of a millimetre now and
+            # then, which is not a release; fingers that follow their command hold nothing
+            # (the hand has taken the object and the retracting arm has left it behind).
+            m = self._gripper_measured
+            self.release_refused = (grip > self._gripper + RELEASE_REQUEST_MIN and m is not None
+                                    and m > self._gripper + RELEASE_REQUEST_MIN)
             grip = self._gripper
             self.release_blocked += 1
         self._rate_limit_gripper(grip)

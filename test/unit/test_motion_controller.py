@@ -252,13 +252,17 @@ def test_offer_goal_holds_while_the_hand_is_not_offered(config, library):
     c.set_cues({'unrelated': 1.0})  # names it does not use are ignored
 
 
-def _release_run(c, hand):
-    """The sweep with an object (5 cm) between the fingers from the grasp on; ``hand``: the
-    perceived left hand or None. Return (t, release_refused, gripper command) per tick."""
+def _release_run(c, hand, taken_at=np.inf):
+    """Run the sweep with an object (5 cm) between the fingers from the grasp on.
+
+    ``hand``: the perceived left hand, None, or a function of time returning either;
+    ``taken_at``: the time the hand takes the object (the fingers then follow their command).
+    Return (t, release_refused, gripper command) per tick.
+    """
     rows, cmd = [], c.config.gripper.open
     for t, lam, phi, dphi in handover_sweep(side='left'):
-        c.set_hand_positions(left=hand, right=None)
-        c.set_measured_gripper(max(cmd, 0.025) if t > 4.0 else cmd)
+        c.set_hand_positions(left=hand(t) if callable(hand) else hand, right=None)
+        c.set_measured_gripper(max(cmd, 0.025) if 4.0 < t < taken_at else cmd)
         out = c.tick(lam, phi, dphi)
         cmd = out.gripper
         rows.append((t, c.release_refused, out.gripper))
@@ -283,3 +287,25 @@ def test_release_interlock_lets_a_hand_at_the_gripper_take_it(config, library):
     rows = _release_run(c, np.array([0.60, -0.20, 0.40]))
     assert not any(r for _, r, _ in rows)
     assert max(g for t, _, g in rows if t > 10.0) == pytest.approx(0.04, abs=5e-4)
+
+
+def test_an_opening_gripper_left_behind_is_not_a_refused_release(config, library):
+    """A hand that took the object and was then lost is not a refused release.
+
+    The gripper began to open and the hand took the object; the interlock then holds the
+    gripper where it is, but with nothing between the fingers.
+    """
+    c = make(config, library)
+    at_tcp = np.array([0.60, -0.20, 0.40])
+    rows = _release_run(c, lambda t: at_tcp if t < 10.3 else None, taken_at=10.3)
+    assert 0.0 < max(g for t, _, g in rows if t > 10.0) < 0.04
+    assert not any(r for _, r, _ in rows)
+
+
+def test_a_hand_leaving_a_half_open_gripper_with_the_object_is_refused(config, library):
+    """The gripper began to open, the hand left before taking the object: refused."""
+    c = make(config, library)
+    at_tcp = np.array([0.60, -0.20, 0.40])
+    rows = _release_run(c, lambda t: at_tcp if t < 10.3 else None)
+    assert any(r for t, r, _ in rows if 10.3 < t < 10.6)
+    assert 0.0 < max(g for t, _, g in rows if t > 10.0) < 0.025  # held, the object inside
