@@ -282,8 +282,11 @@ def test_a_begun_release_completes_when_the_contact_ends():
 
 
 def test_a_release_the_interlock_refuses_goes_back_to_the_offer():
-    """The hand leaves as the release begins and the interlock keeps the gripper closed: the
-    release is reversed to the offer (no handover counted); with the hand back it completes."""
+    """A release the interlock refuses is reversed to the offer; with the hand back it completes.
+
+    The hand leaves as the release begins and the interlock keeps the gripper closed: no
+    handover is counted until the hand is back.
+    """
     r = holding_run()
     r.run(lambda t: person(left=1.0), 11.0)
     hand = hand_position(1.1, 0.0, math.pi, 1.0, 'left')
@@ -291,7 +294,7 @@ def test_a_release_the_interlock_refuses_goes_back_to_the_offer():
     left_at = []
 
     def tcp(t, psm):
-        """The controller's side: the hand leaves once the release has begun; refused then."""
+        """Play the controller: the hand leaves once the release has begun; refused then."""
         if psm.release_latched and not left_at:
             left_at.append(t)
         away = bool(left_at) and t < left_at[0] + 4.0
