@@ -74,11 +74,13 @@ def listener():
 
 def test_publishes_model_poses_at_rate_with_dropout_and_exits(tmp_path, listener):
     """Poses equal person_poses at the stamp's timeline time, ~30 Hz, silent in the dropout."""
-    scenario = {'name': 'ramp', 'duration': 4.0, 'seed': 0,
+    # 8 s with the dropout at 5 s: the listener may discover the node seconds late on a busy
+    # machine (with 4 s and a dropout at 2 s, a run under load saw its first pose at 3.2 s)
+    scenario = {'name': 'ramp', 'duration': 8.0, 'seed': 0,
                 'person': {'start': {'x': 1.1, 'y': 0.0, 'yaw': math.pi}},
                 'timeline': [{'t': 0.0, 'left': 0.0, 'right': 0.0},
-                             {'t': 4.0, 'left': 1.0, 'right': 0.5, 'x': 1.3, 'yaw': 2.5}],
-                'perception': {'rate': 30.0, 'noise': 0.0, 'dropouts': [[2.0, 2.5]]}}
+                             {'t': 8.0, 'left': 1.0, 'right': 0.5, 'x': 1.5, 'yaw': 2.5}],
+                'perception': {'rate': 30.0, 'noise': 0.0, 'dropouts': [[5.0, 5.5]]}}
     path = tmp_path / 'ramp.yaml'
     path.write_text(yaml.safe_dump(scenario))
     s = load_scenario(path)
@@ -111,8 +113,8 @@ def test_publishes_model_poses_at_rate_with_dropout_and_exits(tmp_path, listener
             if topic == '/human/torso':
                 times.append(t)
     times = np.array(times)
-    assert not np.any((times >= 2.0) & (times < 2.5)), 'published during the dropout'
-    assert np.any((times > 1.8) & (times < 2.0)) and np.any((times >= 2.5) & (times < 2.7))
+    assert not np.any((times >= 5.0) & (times < 5.5)), 'published during the dropout'
+    assert np.any((times > 4.8) & (times < 5.0)) and np.any((times >= 5.5) & (times < 5.7))
     assert times.max() <= s.duration + 0.1
     periods = np.diff(times)
     periods = periods[periods < 0.4]  # leave out the dropout gap
