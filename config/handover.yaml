@@ -50,15 +50,19 @@ mapping:
     offer_left->home: b_release * contact_left
     offer_right->home: b_release * contact_right
     offer_left->holding: >-
-      b_abort * (1 - readiness) * max(disengaged, 1 - proximity)
+      b_abort * clip(2 * (1 - readiness) * max(disengaged, 1 - proximity) - 0.5, 0, 1)
       + b_switch * readiness * extension_right * (1 - extension_left) * (1 - contact_left)
     offer_right->holding: >-
-      b_abort * (1 - readiness) * max(disengaged, 1 - proximity)
+      b_abort * clip(2 * (1 - readiness) * max(disengaged, 1 - proximity) - 0.5, 0, 1)
       + b_switch * readiness * extension_left * (1 - extension_right) * (1 - contact_right)
   # Patience: a person who looks away (readiness drops while still near) makes a reach halt
   # (g_glance) and a completed offer wait; only once they have not been ready for longer than a
   # glance (disengaged, cues.disengage_after) or have stepped back (1 - proximity) does the robot
   # abort. Stale perception is "not ready" and, after the same time, "disengaged".
+  # The abort of a completed offer has a dead zone: a = (1 - readiness) * max(disengaged,
+  # 1 - proximity) below 0.25 gives no bias, 0.75 the full b_abort. Without it a person at
+  # partial readiness (1.4 m away) made the resting offer leave for holding every ~6 s and come
+  # back (an offer is a resting state, so any bias moves it).
   greediness:
     # home neutral (0) without a contact: an offer is a resting state (with the plain 1 it is a
     # saddle towards home, and after ~8 s of waiting the machine left it for home untouched)

@@ -260,6 +260,21 @@ def test_offer_waits_without_contact():
     assert r.out[-1].handovers == 0 and not r.psm.release_latched
 
 
+def test_an_offer_at_partial_readiness_rests():
+    """A person 1.4 m away (readiness ~0.94) offers a hand: the offer rests, no cycling.
+
+    Before the abort's dead zone, the small abort bias made the offer leave for holding every
+    ~6 s and come back.
+    """
+    r = holding_run()
+    r.tcp = lambda t, psm: np.array([0.3, 0.0, 0.4])  # out of reach: no contact
+    r.run(lambda t: person(left=1.0, x=1.4), 40.0)
+    assert 0.9 < r.out[-1].cues[CUE_NAMES.index('readiness')] < 0.99
+    k = np.searchsorted(r.times(), 12.0)
+    assert r.state('offer_left')[k:].min() > 0.99
+    assert r.edge('offer_left->holding').max() < 1e-3
+
+
 def test_a_begun_release_completes_when_the_contact_ends():
     """Contact starts the release; it completes (latched) although the hand left at once."""
     r = holding_run()
