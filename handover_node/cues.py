@@ -161,13 +161,17 @@ class CueConfig:
 
 @dataclasses.dataclass
 class _Sample:
-    """The last accepted pose of one input (``p``, ``q``: the same values as Python floats)."""
+    """The last accepted pose of one input (``p``, ``q``: the same values as Python floats).
+
+    ``engagement``: (proximity, facing, heading) of a torso pose under the current thresholds.
+    """
 
     pos: np.ndarray
     quat: np.ndarray
     stamp: float
     p: Tuple[float, ...] = ()
     q: Tuple[float, ...] = ()
+    engagement: Tuple[float, float, Optional[Tuple[float, float]]] = (0.0, 0.0, None)
 
 
 class CueEstimator:
@@ -197,6 +201,9 @@ class CueEstimator:
         """Replace the thresholds (already validated by the dataclass)."""
         self.config = config
         self._cached = None
+        torso = self._samples['torso']
+        if torso is not None:
+            torso.engagement = self._engagement(torso)
 
     def update(self, which: str, pos: Sequence[float], quat_xyzw: Sequence[float],
                stamp: float, frame_id: Optional[str] = None) -> Optional[str]:
@@ -233,7 +240,8 @@ class CueEstimator:
                          tuple(quat_a.tolist()))
         self._samples[which] = sample
         if which == 'torso':
-            proximity, facing, _ = self._engagement(sample)
+            sample.engagement = self._engagement(sample)
+            proximity, facing, _ = sample.engagement
             if proximity * facing >= 0.5:
                 self.engaged_stamp = max(self.engaged_stamp, sample.stamp)
         self.accepted[which] += 1
@@ -317,7 +325,7 @@ class CueEstimator:
         if torso is None:
             return out
         f_torso = self.freshness('torso', now)
-        out['proximity'], out['facing'], heading = self._engagement(torso)
+        out['proximity'], out['facing'], heading = torso.engagement
         if heading is None:
             return out
         out['readiness'] = out['proximity'] * out['facing'] * f_torso

@@ -175,6 +175,16 @@ def test_disengaged_rises_when_the_torso_goes_stale_and_the_cache_follows():
     assert 0.3 < cached[np.searchsorted(ts, 12.5)] < 0.7
 
 
+def test_new_thresholds_apply_to_the_last_poses_at_once():
+    """set_config re-reads the last torso pose: proximity follows without a new pose."""
+    est = CueEstimator()
+    person(est, 0.0, x=1.6)
+    assert 0.0 < est.cues(0.1)['proximity'] < 1.0
+    est.set_config(CueConfig(ready_distance_near=1.7, ready_distance_far=2.4))
+    c = est.cues(0.1)
+    assert c['proximity'] == 1.0 and c['readiness'] == pytest.approx(1.0)
+
+
 def test_config_validation_names_the_field():
     """Inverted thresholds or bad numbers raise ValueError naming the field."""
     with pytest.raises(ValueError, match='ready_distance_near'):
