@@ -161,7 +161,6 @@ class PSMNode(Node):
                 PoseStamped, topic, lambda msg, w=which: self._on_pose(w, msg), qos))
         self.subs.append(self.create_subscription(Bool, conv.RELEASE_REFUSED_TOPIC,
                                                   self._on_release_refused, LATCHED_QOS))
-        self.release_refused = False
 
         self.ticks = 0
         self.overruns = 0
@@ -226,9 +225,8 @@ class PSMNode(Node):
 
     def _on_release_refused(self, msg: Bool) -> None:
         """Take the controller's release interlock state (since its arrival, node clock)."""
-        self.release_refused = bool(msg.data)
-        now = conv.clock_now_ns(self._node_clock) * 1e-9
-        self.core.set_release_refused(self.release_refused, now)
+        self.core.set_release_refused(bool(msg.data),
+                                      conv.clock_now_ns(self._node_clock) * 1e-9)
 
     def _on_pose(self, which: str, msg: PoseStamped) -> None:
         """Convert a pose and hand it to the core (rejections are counted by the core)."""
@@ -305,7 +303,7 @@ class PSMNode(Node):
         values['tick.overruns'] = self.overruns
         values.update(self.pose_latency.diagnostic_values())
         values['handovers'] = self.core.handovers
-        values['release.refused'] = self.release_refused
+        values['release.refused'] = self.core.release_refused
         values['release.blocked'] = self.core.blocked_releases
         values['behaviour'] = self.core.behaviour
         self._diag_ticks = 0

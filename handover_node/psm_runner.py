@@ -292,6 +292,9 @@ class HandoverPSM:
         #: a release has begun: home's greediness is held at release_greediness until it ends
         self.release_latched = False
         self._latched_side: Optional[str] = None  # the release state of the latched release
+        #: release state -> the contact cue of its hand ('offer_left' -> 'contact_left')
+        self._release_contact = {s: 'contact_' + s.rsplit('_', 1)[-1]
+                                 for s in config.release_states}
         #: the controller's release interlock holds the gripper closed, since this time (s)
         self._refused_since: Optional[float] = None
         #: a latched release the interlock blocked is being reversed to its offer (home's
@@ -332,6 +335,11 @@ class HandoverPSM:
             self._refused_since = None
         elif self._refused_since is None:
             self._refused_since = float(stamp)
+
+    @property
+    def release_refused(self) -> bool:
+        """Return whether the controller last said its release interlock holds the gripper."""
+        return self._refused_since is not None
 
     def set_cue_config(self, cue_config: CueConfig) -> None:
         """Replace the cue thresholds (run-time parameter change)."""
@@ -431,8 +439,10 @@ class HandoverPSM:
         the machine has settled back in the offer (activation 0.99) or gone elsewhere.
         """
         side = self._latched_side
-        if self.release_latched and self._refused_since is not None and side is not None:
-            contact = cues.get('contact_' + side.rsplit('_', 1)[-1], 0.0)
+        if side is None:
+            return
+        contact = cues.get(self._release_contact[side], 0.0)
+        if self.release_latched and self._refused_since is not None:
             if now - self._refused_since >= self.config.release_block_time and contact < 0.5:
                 self.release_latched = False
                 self.release_blocked = True
@@ -441,9 +451,8 @@ class HandoverPSM:
                     self._counting = False
                     self.handovers -= 1
                     self.last_handover = self._previous_handover
-        elif self.release_blocked and side is not None:
-            if cues.get('contact_' + side.rsplit('_', 1)[-1], 0.0) >= 0.5:
-                self.release_blocked = False
+        elif self.release_blocked and contact >= 0.5:
+            self.release_blocked = False
 
     def _count(self, dominant: Sequence[Any]) -> None:
         """Count a handover once per run of a dominant release transition past count_phase.
