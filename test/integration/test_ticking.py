@@ -60,6 +60,18 @@ def _wait_subscribed(pub, executor) -> None:
     assert pub.get_subscription_count() > 0, 'the node never subscribed to /clock'
 
 
+def _sim_time_rig(name: str, **ticker_kwargs):
+    """Return (node on /clock, clock source node, /clock publisher, tick times, 4 ms Ticker)."""
+    node = rclpy.create_node(name, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    source = rclpy.create_node(name + '_clock_source')
+    pub = source.create_publisher(Clock, '/clock', QoSProfile(
+        depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    ticks = []
+    ticker = Ticker(node, 0.004, lambda: ticks.append(node.get_clock().now().nanoseconds),
+                    **ticker_kwargs)
+    return node, source, pub, ticks, ticker
+
+
 def _publish_clock(pub, ns: int) -> None:
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
@@ -68,13 +80,7 @@ def _publish_clock(pub, ns: int) -> None:
 
 @pytest.mark.parametrize('executor_cls', [EventsExecutor, SingleThreadedExecutor])
 def test_ticker_follows_clock_on_every_executor(ros, executor_cls):
-    node = rclpy.create_node('ticker_test',
-                             parameter_overrides=[Parameter('use_sim_time', value=True)])
-    source = rclpy.create_node('clock_source')
-    pub = source.create_publisher(Clock, '/clock', QoSProfile(
-        depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    ticks = []
-    ticker = Ticker(node, 0.004, lambda: ticks.append(node.get_clock().now().nanoseconds))
+    node, source, pub, ticks, ticker = _sim_time_rig('ticker_test')
     assert ticker.mode == 'clock' and ticker.timer is None
     executor = executor_cls()
     executor.add_node(node)
@@ -130,14 +136,7 @@ def test_ticker_is_a_timer_on_wall_time(ros):
 
 
 def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
-    node = rclpy.create_node('ticker_wait_test',
-                             parameter_overrides=[Parameter('use_sim_time', value=True)])
-    source = rclpy.create_node('clock_source_wait')
-    pub = source.create_publisher(Clock, '/clock', QoSProfile(
-        depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    ticks = []
-    ticker = Ticker(node, 0.004, lambda: ticks.append(node.get_clock().now().nanoseconds),
-                    wait_for_inputs=True)
+    node, source, pub, ticks, ticker = _sim_time_rig('ticker_wait_test', wait_for_inputs=True)
     executor = EventsExecutor()
     executor.add_node(node)
 

@@ -99,6 +99,15 @@ def holding_run(behaviour: str = 'psm') -> Run:
     return copy.deepcopy(_HOLDING[behaviour])
 
 
+def mid_reach(phase: float) -> Run:
+    """Return a holding run continued with the left hand out until the reach passes ``phase``."""
+    r = holding_run()
+    while r.phase('holding->offer_left')[-1] < phase:
+        r.run(lambda t: person(left=1.0), r.t + 0.02)
+        assert r.t < 10.0
+    return r
+
+
 def test_start_picks_up_the_object_and_waits():
     """On start: home -> at_object -> holding, then it waits while no hand is out."""
     r = Run().run(lambda t: person(), 12.0)
@@ -159,11 +168,7 @@ def test_hesitant_when_ready_without_hands():
 
 def test_turn_away_mid_reach_aborts_to_holding():
     """Turning away mid-reach reverses the reach: back in holding, the offer never completes."""
-    r = holding_run()
-    r.run(lambda t: person(left=1.0), 7.0 + 0.1)
-    while r.phase('holding->offer_left')[-1] < 0.4:
-        r.run(lambda t: person(left=1.0), r.t + 0.02)
-        assert r.t < 10.0
+    r = mid_reach(0.4)
     t_turn = r.t
     r.run(lambda t: person(left=1.0, yaw=math.pi - min(math.pi, (t - t_turn) / 0.5 * math.pi)),
           t_turn + 6.0)
@@ -177,11 +182,7 @@ def test_turn_away_mid_reach_aborts_to_holding():
 
 def test_a_glance_mid_reach_halts_and_resumes():
     """A look away of 1 s mid-reach halts the reach where it is; facing again completes it."""
-    r = holding_run()
-    r.run(lambda t: person(left=1.0), 7.0 + 0.1)
-    while r.phase('holding->offer_left')[-1] < 0.4:
-        r.run(lambda t: person(left=1.0), r.t + 0.02)
-        assert r.t < 10.0
+    r = mid_reach(0.4)
     t_turn = r.t
 
     def yaw(t: float) -> float:  # 0.5 s turn away, 0.5 s away, 0.5 s turn back
@@ -213,10 +214,7 @@ def test_walk_away_after_completed_reach_returns_to_holding():
 
 def test_stale_perception_aborts_the_reach():
     """Perception goes silent mid-reach: readiness fades and the reach is aborted."""
-    r = holding_run()
-    while r.phase('holding->offer_left')[-1] < 0.3:
-        r.run(lambda t: person(left=1.0), r.t + 0.02)
-        assert r.t < 10.0
+    r = mid_reach(0.3)
     t_stop = r.t
     r.run(lambda t: None, t_stop + 6.0)
     k = np.searchsorted(r.times(), t_stop)
