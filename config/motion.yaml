@@ -35,6 +35,7 @@ motion:
     offer_std: 0.06      # m, variation of the offer poses (spans where hands can be)
     joint_std: 0.01      # rad, variation of joint-space key poses
     phase_std: 0.03      # variation of the via-point phases
+    profile: min_jerk    # min-jerk segments over the phase, or phase: segments that follow it
   promp:
     n_basis: 15
     ridge: 1.0e-6
@@ -75,3 +76,19 @@ motion:
     kp: 6.0                 # 1/s, position loop gain
     kv: 30.0                # 1/s, velocity loop gain
     velocity_feedforward: 1.0
+  # The tempo governor (handover_node.motion.tempo): the phase slows where the mixed reference
+  # would ask more of the arm than velocity_share of the filter's joint velocity limits, or move
+  # the TCP faster than a bound that falls with the distance to the person's nearest hand
+  # (near_speed within near_distance, rising linearly to far_speed at far_distance).
+  # Off by default: docs/motion.md gives what it changes and what it costs.
+  tempo:
+    enabled: false
+    velocity_share: 0.6
+    near_distance: 0.10    # m
+    near_speed: 0.09       # m/s
+    far_distance: 0.35     # m
+    far_speed: 0.8         # m/s
+    min_tempo: 0.05
+    fall_rate: 8.0         # 1/s
+    rise_rate: 2.0         # 1/s
+    lookahead: 0.15        # s, the TCP bound is taken where the TCP will be this much later

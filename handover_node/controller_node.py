@@ -18,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray, String
+from std_msgs.msg import Bool, Float64, Float64MultiArray, String
 
 from handover_node import interfaces as topics
 from handover_node.errors import ConfigError, InputRejected
@@ -104,6 +104,7 @@ class HandoverControllerNode(Node):
         self.pub_desired = pub(JointState, topics.DESIRED_JOINT_STATES, COMMAND_QOS)
         self.pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, RELIABLE_QOS)
         self.pub_refused = pub(Bool, topics.RELEASE_REFUSED, LATCHED_QOS)
+        self.pub_tempo = pub(Float64, topics.TEMPO, RELIABLE_QOS)
         sub = self.create_subscription
         self.subs = [
             sub(String, topics.GRAPH, self._on_graph, LATCHED_QOS),
@@ -251,6 +252,8 @@ class HandoverControllerNode(Node):
             self.pub_desired.publish(self._msg_desired.payload())
         if step.release_refused is not None:
             self.pub_refused.publish(Bool(data=step.release_refused))
+        if step.tempo is not None:
+            self.pub_tempo.publish(Float64(data=step.tempo))
         self._diag_ticks += 1
         elapsed = time.perf_counter() - start
         self.tick_times.add(elapsed)
@@ -277,6 +280,9 @@ class HandoverControllerNode(Node):
         if core is not None:
             values['gripper.holding_object'] = core.holding_object
             values['gripper.release_blocked_ticks'] = core.release_blocked
+            values['limits.clipped_ticks'] = core.filter.clipped_ticks
+            values['tempo'] = f'{core.tempo.tempo:.3f}'
+            values['tempo.slowed_ticks'] = core.tempo.slowed_ticks
         values['active'] = not held
         values['hold_reason'] = stage.hold_reason
         values['held.ticks'] = stage.held_ticks

@@ -22,7 +22,7 @@ QoS by kind of stream:
 from typing import NamedTuple
 
 __all__ = [
-    'TORSO', 'LEFT_HAND', 'RIGHT_HAND', 'HUMAN_TOPICS', 'TCP_POSE', 'RELEASE_REFUSED',
+    'TORSO', 'LEFT_HAND', 'RIGHT_HAND', 'HUMAN_TOPICS', 'TCP_POSE', 'RELEASE_REFUSED', 'TEMPO',
     'ACTIVATIONS', 'PHASES', 'NAMED', 'CUES', 'STATE', 'GRAPH', 'DIAGNOSTICS',
     'ARM_COMMANDS', 'GRIPPER_COMMANDS', 'DESIRED_JOINT_STATES', 'JOINT_STATES', 'CLOCK',
     'OBJECT_POSE', 'EVENTS', 'EVENT_GRASPED', 'EVENT_HANDED_OVER', 'EVENT_DROPPED',
@@ -51,6 +51,8 @@ ARM_COMMANDS = '/arm_controller/commands'
 GRIPPER_COMMANDS = '/gripper_controller/commands'
 TCP_POSE = '/robot/tcp_pose'
 RELEASE_REFUSED = '/handover/release_refused'
+#: The tempo in (0, 1] the controller asks of psm_node's dynamics (a time scaling of the phases).
+TEMPO = '/handover_controller/tempo'
 #: The commanded joint state of every tick, stamped (what the arm and gripper commands carry
 #: without a stamp): for recordings, plots and the analysis of what a robot was sent.
 DESIRED_JOINT_STATES = '/handover_controller/desired_joint_states'
@@ -126,6 +128,7 @@ STREAMS = {
     DESIRED_JOINT_STATES: Stream('sensor_msgs/msg/JointState', COMMAND_QOS),
     TCP_POSE: Stream('geometry_msgs/msg/PoseStamped', RELIABLE_QOS),
     RELEASE_REFUSED: Stream('std_msgs/msg/Bool', LATCHED_QOS),
+    TEMPO: Stream('std_msgs/msg/Float64', RELIABLE_QOS),
     JOINT_STATES: Stream('sensor_msgs/msg/JointState', RELIABLE_QOS),
     CLOCK: Stream('rosgraph_msgs/msg/Clock', RELIABLE_QOS),
     OBJECT_POSE: Stream('geometry_msgs/msg/PoseStamped', RELIABLE_QOS),

@@ -19,7 +19,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray, String
+from std_msgs.msg import Bool, Float64, Float64MultiArray, String
 
 from handover_node import interfaces as topics
 from handover_node.decision.cues import CUE_NAMES, REJECT_REASONS
@@ -105,6 +105,10 @@ class PSMNode(Node):
         self.subs = list(self._pose_subs.values())
         self.subs.append(self.create_subscription(Bool, topics.RELEASE_REFUSED,
                                                   self._on_release_refused, LATCHED_QOS))
+        self.subs.append(self.create_subscription(Float64, topics.TEMPO, self._on_tempo,
+                                                  RELIABLE_QOS))
+        #: tempo messages rejected (not a number in (0, 1])
+        self.tempo_rejected = 0
         self.ticks = 0
         self.overruns = 0
         # latency from each body pose to the Λ/Φ publication of the tick that used it
@@ -193,6 +197,14 @@ class PSMNode(Node):
         """Take the controller's release interlock state (since its arrival, node clock)."""
         self.core.receive_release_refused(bool(msg.data), self._now())
 
+    def _on_tempo(self, msg: Float64) -> None:
+        """Take the controller's tempo (rejected and counted unless a number in (0, 1])."""
+        value = msg.data
+        if not (math.isfinite(value) and 0.0 < value <= 1.0):
+            self.tempo_rejected += 1
+            return
+        self.core.receive_tempo(float(value), self._now())
+
     def _on_pose(self, which: str, msg: PoseStamped) -> None:
         """Convert a pose and hand it to the stage (rejections are counted by the stage)."""
         if which != 'tcp':
@@ -266,6 +278,8 @@ class PSMNode(Node):
         values['handovers'] = self.core.handovers
         values['release.refused'] = self.core.release_refused
         values['release.blocked'] = self.core.blocked_releases
+        values['tempo'] = f'{self.core.tempo(now):.3f}'
+        values['tempo.rejected'] = self.tempo_rejected
         values['behaviour'] = self.core.behaviour
         self._diag_ticks = 0
         self._tick_sum = 0.0

@@ -7,6 +7,7 @@ All times are simulated seconds.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
@@ -18,10 +19,21 @@ from handover_node.robot import A_MAX, J_MAX, V_MAX
 __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handover_time',
            'handover_duration', 'count_reversals', 'limit_ratios', 'min_position_margin',
            'reaction_latency', 'divergence_latency', 'travel_towards', 'path_length',
-           'jerk_integral', 'cue_changes', 'summarize']
+           'jerk_integral', 'cap_shares', 'tcp_speed', 'arrival_speed', 'peak_speed_near',
+           'log_dimensionless_jerk', 'MIN_JERK_LDLJ', 'reach_smoothness', 'motion_metrics',
+           'cue_changes', 'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
+#: A joint command at or above this share of a limit is "at the cap": the limit filter works at
+#: 0.9 of Franka's limits, so 0.89 is a command the filter has pressed against its bound.
+CAP_SHARE = 0.89
+#: A tick is "moving" when some joint's commanded velocity exceeds this share of its limit.
+MOVING_SHARE = 0.01
+#: m: the TCP counts as near the person within this distance of either hand.
+NEAR_PERSON = 0.30
+#: m: the TCP arrives at the receiving hand when it first comes this close to it.
+ARRIVAL_DISTANCE = 0.10
 
 
 @dataclass
@@ -273,6 +285,128 @@ def jerk_integral(q_cmd: np.ndarray, dt: float) -> float:
     return float(np.sum(dddq ** 2) * dt)
 
 
+def cap_shares(q_cmd: np.ndarray, dt: float) -> dict:
+    """Return the shares of moving ticks with some joint at the acceleration and velocity cap.
+
+    A tick moves when some joint's velocity (differences of the commands at `dt`) exceeds
+    :data:`MOVING_SHARE` of its limit; it is at a cap when some joint's |acceleration| (or
+    |velocity|) is at least :data:`CAP_SHARE` of its limit.
+    """
+    dq, ddq, _ = derivatives(np.asarray(q_cmd, dtype=float), dt)
+    if len(ddq) == 0:
+        return {'moving_ticks': 0, 'acceleration': 0.0, 'velocity': 0.0}
+    v = np.abs(dq[1:]) / V_MAX
+    moving = np.max(v, axis=1) > MOVING_SHARE
+    n = int(moving.sum())
+    if n == 0:
+        return {'moving_ticks': 0, 'acceleration': 0.0, 'velocity': 0.0}
+    acc = np.any(np.abs(ddq) / A_MAX >= CAP_SHARE, axis=1)
+    vel = np.any(v >= CAP_SHARE, axis=1)
+    return {'moving_ticks': n, 'acceleration': float(acc[moving].mean()),
+            'velocity': float(vel[moving].mean())}
+
+
+def tcp_speed(t: np.ndarray, ee: np.ndarray, smooth: float = 0.02) -> np.ndarray:
+    """Return the TCP speed (m/s) by central differences over about `smooth` s."""
+    return np.linalg.norm(_velocity(np.asarray(t, dtype=float), np.asarray(ee, dtype=float),
+                                    smooth), axis=1)
+
+
+def arrival_speed(log: RunLog, side: Optional[str],
+                  distance: float = ARRIVAL_DISTANCE) -> Optional[float]:
+    """Return the TCP speed when it first comes within `distance` of the `side` hand.
+
+    None without a receiving hand or if the TCP never comes that close.
+    """
+    if side not in ('left', 'right'):
+        return None
+    d = np.linalg.norm(log.ee - log.hands[side], axis=1)
+    inside = np.flatnonzero(d <= distance)
+    if inside.size == 0:
+        return None
+    return float(tcp_speed(log.t, log.ee)[inside[0]])
+
+
+def peak_speed_near(log: RunLog, radius: float = NEAR_PERSON) -> Optional[float]:
+    """Return the highest TCP speed while within `radius` of either hand (None: never)."""
+    d = np.minimum(np.linalg.norm(log.ee - log.hands['left'], axis=1),
+                   np.linalg.norm(log.ee - log.hands['right'], axis=1))
+    near = d <= radius
+    if not near.any():
+        return None
+    return float(np.max(tcp_speed(log.t, log.ee)[near]))
+
+
+def log_dimensionless_jerk(speed: np.ndarray, dt: float) -> float:
+    """Return the log dimensionless jerk of a speed profile sampled at `dt`.
+
+    ``-ln(T³ / v_peak² ∫ (d²v/dt²)² dt)`` over the profile's duration ``T``: 0 is not reachable,
+    smoother movements are closer to it (a minimum-jerk reach gives :data:`MIN_JERK_LDLJ`).
+    """
+    v = np.asarray(speed, dtype=float)
+    if v.size < 5 or not np.max(v) > 0.0:
+        return float('nan')
+    duration = (v.size - 1) * dt
+    jerk = np.diff(v, 2) / dt ** 2
+    return float(-math.log(duration ** 3 / np.max(v) ** 2 * np.sum(jerk ** 2) * dt))
+
+
+def _min_jerk_ldlj(samples: int = 1001) -> float:
+    """Return the log dimensionless jerk of a minimum-jerk reach (amplitude and time free)."""
+    tau = np.linspace(0.0, 1.0, samples)
+    return log_dimensionless_jerk(30.0 * tau ** 2 * (1.0 - tau) ** 2, 1.0 / (samples - 1))
+
+
+#: The log dimensionless jerk of a minimum-jerk reach of any amplitude and duration.
+MIN_JERK_LDLJ = _min_jerk_ldlj()
+
+
+def reach_smoothness(log: RunLog, edges: Sequence[int], rest: float = 0.05) -> list:
+    """Return one record per reach (an episode of the `edges` columns above activation 0.5).
+
+    A reach's movement runs from the last tick before its speed peak at which the TCP speed
+    was below `rest` of the peak to the first such tick after it. Each record has the times,
+    the amplitude (m), the peak speed, and the log dimensionless jerk of the speed profile
+    beside that of a minimum-jerk reach (:data:`MIN_JERK_LDLJ`).
+    """
+    speed = tcp_speed(log.t, log.ee)
+    dt = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 1.0
+    out = []
+    for c in edges:
+        active = log.edge_act[:, c] > 0.5
+        starts = np.flatnonzero(active[1:] & ~active[:-1]) + 1
+        for s in starts:
+            stop = s + int(np.argmax(~active[s:])) if (~active[s:]).any() else len(active)
+            peak = s + int(np.argmax(speed[s:stop])) if stop > s else s
+            floor = rest * speed[peak]
+            before = np.flatnonzero(speed[:peak] < floor)
+            after = np.flatnonzero(speed[peak:] < floor)
+            i0 = int(before[-1]) if before.size else 0
+            i1 = peak + int(after[0]) if after.size else len(speed) - 1
+            out.append({'edge': log.edge_names[c], 't0': float(log.t[i0]),
+                        't1': float(log.t[i1]),
+                        'amplitude_m': float(np.linalg.norm(log.ee[i1] - log.ee[i0])),
+                        'peak_speed': float(speed[peak]),
+                        'ldlj': log_dimensionless_jerk(speed[i0:i1 + 1], dt),
+                        'ldlj_min_jerk': MIN_JERK_LDLJ})
+    return out
+
+
+def _reach_columns(log: RunLog) -> list:
+    """Return the columns of the reaches: transitions from ``holding`` to an offer."""
+    return [i for i, n in enumerate(log.edge_names)
+            if n.split('->')[0] == 'holding' and n.split('->')[1].startswith('offer_')]
+
+
+def motion_metrics(log: RunLog, dt: float, receiving: Optional[str]) -> dict:
+    """Return how the arm moved: cap shares, speeds near the person, smoothness of the reaches."""
+    reach_cols = _reach_columns(log)
+    return {'cap_share': cap_shares(log.q_cmd, dt),
+            'arrival_speed_mps': arrival_speed(log, receiving),
+            'peak_speed_near_person_mps': peak_speed_near(log),
+            'reaches': reach_smoothness(log, reach_cols)}
+
+
 def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: np.ndarray,
                 on: float = 0.5) -> list:
     """Derive cue changes from sampled intents of the person.
@@ -317,8 +451,7 @@ def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: n
 
 def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dict:
     """Return the evaluation record of one run (the `psm-handover-eval --json` content)."""
-    reach_cols = [i for i, n in enumerate(log.edge_names)
-                  if n.split('->')[0] == 'holding' and n.split('->')[1].startswith('offer_')]
+    reach_cols = _reach_columns(log)
     reactions = []
     for k, change in enumerate(log.cue_changes):
         entry = {'t': change.t, 'cue': change.kind,
@@ -328,8 +461,9 @@ def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dic
             entry['travel_towards_person_m'] = travel_towards(
                 log, change, until=later[0].t if later else None)
         reactions.append(entry)
+    outcome = outcome_from_events(log.events, final_holder)
     return {
-        'outcome': outcome_from_events(log.events, final_holder),
+        'outcome': outcome,
         'handover_time_s': handover_time(log.events),
         'handover_duration_s': handover_duration(log.events, log.cue_changes),
         'reversals': count_reversals(log.edge_act, log.edge_phase, reach_cols),
@@ -338,5 +472,6 @@ def summarize(log: RunLog, dt: float, final_holder: Optional[str] = None) -> dic
         'reactions': reactions,
         'path_length_m': path_length(log.ee),
         'jerk_integral': jerk_integral(log.q_cmd, dt),
+        'motion': motion_metrics(log, dt, outcome),
         'events': [[float(t), n] for t, n in log.events],
     }

@@ -20,8 +20,9 @@ nodes do over DDS on ``/clock``, and makes the same calls on the same stage obje
    before ``t``, the controller ticks on the PSM's output of the same ``t`` (it waits for it,
    ``wait_for_psm``) and the joint states of ``t``;
 3. what the stages published at ``t`` reaches its subscribers after their ticks at ``t``: the
-   poses reach the PSM, the controller and the simulated person; the TCP pose and the release
-   interlock's state reach the PSM; the commands reach the simulator before it steps again.
+   poses reach the PSM, the controller and the simulated person; the TCP pose, the release
+   interlock's state and the tempo reach the PSM; the commands reach the simulator before it
+   steps again.
 
 The messages the nodes exchange carry nothing the calls here do not: every decision (ages,
 staleness, phase velocities, the interlock's edge, the TCP rate, the start of the physics) is
@@ -198,6 +199,8 @@ class HandoverSystem:
             self.decision.receive_tcp(pos, t, BASE_FRAME, rot_to_quat_xyzw(rot), t)
         if command.release_refused is not None:
             self.decision.receive_release_refused(command.release_refused, t)
+        if command.tempo is not None:
+            self.decision.receive_tempo(command.tempo, t)
         if command.output is not None:
             self.sim.on_arm_command(command.output.q_cmd)
         if command.gripper is not None:

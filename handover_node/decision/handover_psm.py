@@ -13,6 +13,11 @@ of ``home`` at ``release_greediness`` (1, the plain channel) until it has settle
 (activation 0.99), whatever the cues say. The mapping keeps ``home`` neutral without a contact,
 so that an offer waits; but the gripper opens during the release, so a release must not stop
 half-way when the person's hand (with the object) leaves the gripper.
+
+The controller asks for a *tempo* κ in (0, 1] (:mod:`handover_node.motion.tempo`): each tick
+advances the dynamics by ``κ dt``, a time scaling that slows the phases where the arm could not
+follow them, without changing where Λ and Φ go. A tempo older than :data:`TEMPO_TIMEOUT` counts
+as 1 (no controller, or one that no longer asks).
 """
 
 from __future__ import annotations
@@ -29,11 +34,13 @@ from handover_node.decision.mapping import CueMapping
 from handover_node.decision.resume import ResumePoint, resume_point
 from handover_node.errors import ConfigError, MappingError
 
-__all__ = ['PSMOutputs', 'HandoverPSM', 'BEHAVIOURS', 'STAMP_SOURCES']
+__all__ = ['PSMOutputs', 'HandoverPSM', 'BEHAVIOURS', 'STAMP_SOURCES', 'TEMPO_TIMEOUT']
 
 BEHAVIOURS = {'psm': 'continuous', 'fsm': 'hybrid'}
 #: What a pose's time is for staleness: when it arrived, or its header stamp.
 STAMP_SOURCES = ('arrival', 'header')
+#: s: a tempo the controller has not renewed for this long counts as 1 (full tempo).
+TEMPO_TIMEOUT = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,6 +206,7 @@ class HandoverPSM:
         self.now: Optional[float] = None
         #: received messages not applied yet: (arrival, method, arguments)
         self._pending: List[Tuple[float, Any, tuple]] = []
+        self._tempo, self._tempo_stamp = 1.0, -math.inf
 
     # --- inputs -------------------------------------------------------------------------------
     def update_pose(self, which: str, pos: Sequence[float], quat_xyzw: Sequence[float],
@@ -277,6 +285,27 @@ class HandoverPSM:
         self.release_blocked = False
         self.handovers = handovers
         self.last_handover: Optional[str] = None
+
+    def set_tempo(self, tempo: float, stamp: float) -> None:
+        """Set the tempo κ in (0, 1] the controller asks for, at ``stamp`` (s, tick clock).
+
+        ValueError for a tempo outside (0, 1] or a non-finite stamp.
+        """
+        if not (isinstance(tempo, (int, float)) and 0.0 < tempo <= 1.0):
+            raise ValueError(f'tempo: expected a number in (0, 1], got {tempo!r}')
+        if not math.isfinite(stamp):
+            raise ValueError(f'stamp: expected a finite time, got {stamp!r}')
+        self._tempo, self._tempo_stamp = float(tempo), float(stamp)
+
+    def receive_tempo(self, tempo: float, arrival: float) -> None:
+        """Take the controller's tempo as a message that arrived at ``arrival``."""
+        self._pending.append((arrival, self.set_tempo, (tempo, arrival)))
+
+    def tempo(self, now: float) -> float:
+        """Return the tempo in force at ``now`` (1 once it is older than TEMPO_TIMEOUT)."""
+        if not now - self._tempo_stamp <= TEMPO_TIMEOUT:
+            return 1.0
+        return self._tempo
 
     def receive_release_refused(self, refused: bool, arrival: float) -> None:
         """Take the interlock's state as a message that arrived at ``arrival``."""
@@ -386,11 +415,12 @@ class HandoverPSM:
             self.psm.set_inputs(bias, greed)
         dt = min(float(dt), self.max_dt)
         psm = self.psm
+        tempo = self.tempo(self.now)
         if dt > 0.0:
-            psm.step(dt)
+            psm.step(dt * tempo)
         lam, phi, st = psm.outputs()
         if self.exact_phase_velocity:
-            dphi = psm.edge_phase_velocities
+            dphi = psm.edge_phase_velocities * tempo
         elif dt > 0.0 and self._prev_phi is not None:
             dphi = (phi - self._prev_phi) / dt
         else:

@@ -14,7 +14,11 @@ from handover_node.robot import GRIPPER_MAX_OPENING
 
 __all__ = ['KeyPose', 'GripperProfile', 'StateSpec', 'TransitionSpec', 'DemoConfig',
            'ProMPConfig', 'MixerConfig', 'HandConfig', 'GripperConfig', 'LimitConfig',
-           'MotionConfig']
+           'TempoConfig', 'MotionConfig']
+
+
+#: The demonstration profiles over the phase (handover_node.motion.demos.PROFILES).
+DEMO_PROFILES = ('phase', 'min_jerk')
 
 
 def _positive(name: str, value: float) -> None:
@@ -107,7 +111,11 @@ class TransitionSpec:
 
 @dataclasses.dataclass(frozen=True)
 class DemoConfig:
-    """Demonstration generation: count, samples, seed and variation."""
+    """Demonstration generation: count, samples, seed, variation and the profile over the phase.
+
+    ``profile`` is ``phase`` (segments that follow the phase, at rest at via points) or
+    ``min_jerk`` (minimum-jerk segments over the phase); see :mod:`handover_node.motion.demos`.
+    """
 
     n_demos: int = 20
     n_samples: int = 101
@@ -116,9 +124,13 @@ class DemoConfig:
     offer_std: float = 0.06
     joint_std: float = 0.01
     phase_std: float = 0.03
+    profile: str = 'min_jerk'
 
     def __post_init__(self) -> None:
-        """Validate counts and spreads."""
+        """Validate counts, spreads and the profile."""
+        if self.profile not in DEMO_PROFILES:
+            raise ConfigError(f'demos.profile must be one of {", ".join(DEMO_PROFILES)}, got '
+                              f'{self.profile!r}')
         if self.n_demos < 2:
             raise ConfigError(f'demos.n_demos must be >= 2, got {self.n_demos}')
         if self.n_samples < 20:
@@ -265,6 +277,50 @@ class LimitConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class TempoConfig:
+    """The tempo governor (:mod:`handover_node.motion.tempo`): when the phase must slow.
+
+    ``velocity_share`` of the joint velocity limits bounds the reference; the TCP speed bound is
+    ``near_speed`` (m/s) within ``near_distance`` (m) of the person's nearest hand, rising
+    linearly to ``far_speed`` at ``far_distance``. The tempo falls at up to ``fall_rate`` and
+    rises at up to ``rise_rate`` per second, never below ``min_tempo``. The TCP bound is taken at
+    the distance the TCP would reach ``lookahead`` seconds on at its current speed, so that the
+    tempo falls before the TCP is there, not after. ``enabled: false`` runs
+    the phase at full tempo always (the limit filter alone then shapes what exceeds the limits).
+    """
+
+    enabled: bool = False
+    velocity_share: float = 0.6
+    near_distance: float = 0.10
+    near_speed: float = 0.09
+    far_distance: float = 0.35
+    far_speed: float = 0.8
+    min_tempo: float = 0.05
+    fall_rate: float = 8.0
+    rise_rate: float = 2.0
+    lookahead: float = 0.15
+
+    def __post_init__(self) -> None:
+        """Validate."""
+        if not isinstance(self.enabled, bool):
+            raise ConfigError(f'tempo.enabled must be true or false, got {self.enabled!r}')
+        for f in ('velocity_share', 'min_tempo'):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and 0.0 < v <= 1.0):
+                raise ConfigError(f'tempo.{f} must be in (0, 1], got {v!r}')
+        for f in ('near_distance', 'near_speed', 'far_speed', 'fall_rate', 'rise_rate'):
+            _positive(f'tempo.{f}', getattr(self, f))
+        if not (isinstance(self.lookahead, (int, float)) and 0.0 <= self.lookahead <= 1.0):
+            raise ConfigError(f'tempo.lookahead must be in [0, 1] s, got {self.lookahead!r}')
+        if not self.far_distance > self.near_distance:
+            raise ConfigError(f'tempo.far_distance must exceed near_distance '
+                              f'({self.near_distance}), got {self.far_distance}')
+        if not self.far_speed >= self.near_speed:
+            raise ConfigError(f'tempo.far_speed must be >= near_speed ({self.near_speed}), '
+                              f'got {self.far_speed}')
+
+
+@dataclasses.dataclass(frozen=True)
 class MotionConfig:
     """The whole motion configuration."""
 
@@ -278,6 +334,7 @@ class MotionConfig:
     hand: HandConfig = HandConfig()
     gripper: GripperConfig = GripperConfig()
     limits: LimitConfig = LimitConfig()
+    tempo: TempoConfig = TempoConfig()
 
     def __post_init__(self) -> None:
         """Validate the cross references (poses of states and vias, end states of transitions)."""
@@ -329,7 +386,8 @@ class MotionConfig:
                    promp=ProMPConfig(**d.get('promp', {})),
                    mixer=MixerConfig(**d.get('mixer', {})),
                    hand=HandConfig(**d.get('hand', {})), gripper=grip,
-                   limits=LimitConfig(**d.get('limits', {})))
+                   limits=LimitConfig(**d.get('limits', {})),
+                   tempo=TempoConfig(**d.get('tempo', {})))
 
     @classmethod
     def from_yaml(cls, path: str | pathlib.Path | None = None) -> 'MotionConfig':

@@ -22,6 +22,7 @@ from handover_node.motion.mixer import mix_unchecked
 from handover_node.motion.config import MotionConfig
 from handover_node.motion.library import MotionLibrary
 from handover_node.motion.promp import ProMP
+from handover_node.motion.tempo import TempoGovernor
 from handover_node.robot import GRIPPER_MAX_OPENING
 
 __all__ = ['ControllerOutput', 'HandoverController']
@@ -43,6 +44,8 @@ class ControllerOutput:
         Normalised weight of every active component (empty when holding).
     held : bool
         True when the tick decelerated to a hold (stale or invalid input).
+    tempo : float
+        The tempo asked of the phase for the next ticks (see :mod:`handover_node.motion.tempo`).
 
     """
 
@@ -54,6 +57,7 @@ class ControllerOutput:
     mixed_velocity: np.ndarray
     components: dict[str, float]
     held: bool
+    tempo: float = 1.0
 
 
 @dataclasses.dataclass
@@ -124,7 +128,9 @@ class HandoverController:
                 q0 = self._goals[s].copy()
                 self._hands[spec.hand] = _Hand(s, spec.hand, q0, q0.copy())
         self.dt = 1.0 / config.command_rate
-        self.filter = LimitFilter(JointLimits.franka(config.limits), self.dt, config.limits)
+        limits = JointLimits.franka(config.limits)
+        self.filter = LimitFilter(limits, self.dt, config.limits)
+        self.tempo = TempoGovernor(config.tempo, limits.v_max, self.dt)
         mc = config.mixer
         self._goal_cov = mc.goal_std ** 2 * np.eye(7)
         self._min_var = mc.min_std ** 2
@@ -212,16 +218,25 @@ class HandoverController:
         elif self._gripper >= gc.open - 1e-6:
             self._object = False
 
-    def _release_allowed(self) -> bool:
-        """Return whether the gripper may open now (release interlock, see GripperConfig)."""
+    def _hand_distance(self, tcp: np.ndarray) -> float | None:
+        """Return the distance (m) from ``tcp`` to the nearest perceived hand (None: none)."""
+        hands = [h.position for h in self._hands.values() if h.position is not None]
+        if not hands:
+            return None
+        return min(float(np.linalg.norm(tcp - p)) for p in hands)
+
+    def _release_allowed(self, hand_distance: float | None) -> bool:
+        """Return whether the gripper may open now (release interlock, see GripperConfig).
+
+        ``hand_distance`` is the TCP's distance to the nearest hand if this tick knows it
+        already (None: computed here from the commanded joints).
+        """
         gc = self.config.gripper
         if gc.release_radius <= 0.0 or not self._object:
             return True
-        hands = [h.position for h in self._hands.values() if h.position is not None]
-        if not hands:
-            return False
-        tcp = self.kin.fk(self.filter.p)[0]
-        return min(float(np.linalg.norm(tcp - p)) for p in hands) <= gc.release_radius
+        if hand_distance is None:
+            hand_distance = self._hand_distance(self.kin.fk(self.filter.p)[0])
+        return hand_distance is not None and hand_distance <= gc.release_radius
 
     @property
     def offer_joints(self) -> dict[str, np.ndarray]:
@@ -372,9 +387,17 @@ class HandoverController:
                             self._min_var, np.array(vels), self.config.mixer.exponent)
         vel = res.velocity
         grip = float(wn @ np.array(grips))
+        hand_distance = None
+        if self.tempo.cfg.enabled:
+            # the TCP where the command is, and the velocity the reference gives it
+            tcp, tcp_velocity = self.kin.tcp_motion(self.filter.p, vel)
+            hand_distance = self._hand_distance(tcp)
+            tempo = self.tempo.update(vel, tcp_velocity, hand_distance, elapsed)
+        else:
+            tempo = self.tempo.update(vel, np.zeros(3), None, elapsed)
         self._update_object()
         self.release_refused = False
-        if grip > self._gripper and not self._release_allowed():
+        if grip > self._gripper and not self._release_allowed(hand_distance):
             # refused: a release asked for a real opening while the object still holds the
             # fingers apart. The mixed holding goals ask for a fraction of a millimetre now and
             # then, which is not a release; fingers that follow their command hold nothing
@@ -387,7 +410,7 @@ class HandoverController:
         self._rate_limit_gripper(grip, elapsed)
         q, dq, ddq = self.filter.step(res.mean, vel)
         return ControllerOutput(q, dq, ddq, self._gripper, res.mean, vel,
-                                dict(zip(names, wn.tolist())), False)
+                                dict(zip(names, wn.tolist())), False, tempo)
 
     def hold(self, dt: float | None = None) -> ControllerOutput:
         """Decelerate to a hold within the limits (stale inputs); the gripper keeps its value."""
@@ -397,7 +420,8 @@ class HandoverController:
         self.release_refused = False
         q, dq, ddq = self.filter.hold()
         nan = np.full(7, np.nan)
-        return ControllerOutput(q, dq, ddq, self._gripper, nan, nan, {}, True)
+        return ControllerOutput(q, dq, ddq, self._gripper, nan, nan, {}, True,
+                                self.tempo.tempo)
 
     def _rate_limit_gripper(self, target: float, elapsed: float | None = None) -> None:
         span = self.dt if elapsed is None else min(max(elapsed, self.dt), GRIPPER_CATCH_UP)

@@ -1,4 +1,13 @@
-"""Reproducible demonstrations: task-space key poses → Pinocchio IK → min-jerk joint trajectories.
+"""Reproducible demonstrations: task-space key poses → Pinocchio IK → joint paths over the phase.
+
+The phase-state machine already gives every transition a bell-shaped speed in time (its phase
+rises like a logistic), so a path that is itself shaped like a minimum-jerk reach over the phase
+would shape the speed twice: the mixed reference would peak at about 1.9 times the speed of the
+phase and concentrate the whole reach in its middle. The demonstrations therefore follow the
+phase (``demos.profile: phase``, :func:`piecewise_phase`): each segment between key poses is a
+cubic Hermite curve that moves at the rate of the phase at the ends of the transition and comes
+to rest at its via points (where a grasp dwells or the path turns). ``profile: min_jerk``
+(:func:`piecewise_min_jerk`) keeps every segment minimum-jerk over the phase.
 
 Each transition of the motion config is demonstrated ``n_demos`` times with seeded variation of
 its key poses (task-space noise, larger at the offer poses so that the learned ProMP can be
@@ -13,7 +22,8 @@ import numpy as np
 from handover_node.motion.kinematics import DOWN, IKStatus, PandaKinematics
 from handover_node.motion.config import MotionConfig, TransitionSpec
 
-__all__ = ['min_jerk', 'solve_key_poses', 'piecewise_min_jerk', 'demonstrate']
+__all__ = ['min_jerk', 'solve_key_poses', 'piecewise_min_jerk', 'piecewise_phase',
+           'PROFILES', 'demonstrate']
 
 
 def min_jerk(tau: np.ndarray) -> np.ndarray:
@@ -31,6 +41,33 @@ def piecewise_min_jerk(z: np.ndarray, knots: np.ndarray, points: np.ndarray) -> 
         s = min_jerk((z[sel] - z0) / (z1 - z0))[:, None]
         out[sel] = points[k] + s * (points[k + 1] - points[k])
     return out
+
+
+def piecewise_phase(z: np.ndarray, knots: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Joint path (T, 7) through ``points`` (K, 7) at ``knots`` (K,) that follows the phase.
+
+    Cubic Hermite segments: at the two ends of the transition a moving segment keeps its mean
+    rate (the path advances with the phase), at every via point and at the ends of a dwell (a
+    repeated point) it is at rest. A single segment is a straight line in joint space.
+    """
+    out = np.empty((z.size, points.shape[1]))
+    last = len(knots) - 2
+    for k in range(last + 1):
+        z0, z1 = knots[k], knots[k + 1]
+        sel = (z >= z0) & (z <= z1) if k == last else (z >= z0) & (z < z1)
+        tau = ((z[sel] - z0) / (z1 - z0))[:, None]
+        delta = points[k + 1] - points[k]
+        # tangents in units of the segment: 1 = its mean rate, 0 = at rest
+        m0 = 1.0 if k == 0 else 0.0
+        m1 = 1.0 if k == last else 0.0
+        h = (tau ** 3 * (-2.0) + tau ** 2 * 3.0
+             + m0 * (tau ** 3 - 2.0 * tau ** 2 + tau) + m1 * (tau ** 3 - tau ** 2))
+        out[sel] = points[k] + h * delta
+    return out
+
+
+#: Demonstration profiles over the phase (``demos.profile``).
+PROFILES = {'phase': piecewise_phase, 'min_jerk': piecewise_min_jerk}
 
 
 def solve_key_poses(config: MotionConfig, kin: PandaKinematics) -> dict[str, np.ndarray]:
@@ -87,5 +124,5 @@ def demonstrate(spec: TransitionSpec, config: MotionConfig, kin: PandaKinematics
             knots[1:-1] = np.clip(np.sort(knots[1:-1]), 0.05, 0.95)
             knots[1:-1] = np.maximum.accumulate(knots[1:-1] + np.arange(len(knots) - 2) * 1e-3)
         points = np.stack([sampled[n] for n in names])
-        demos.append(piecewise_min_jerk(z, knots, points))
+        demos.append(PROFILES[dc.profile](z, knots, points))
     return z, demos

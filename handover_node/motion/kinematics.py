@@ -130,6 +130,15 @@ class PandaKinematics:
                                        pin.LOCAL_WORLD_ALIGNED)
         return jac[:, :7].copy()
 
+    def tcp_motion(self, q7: np.ndarray, dq7: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the TCP position (3,) and linear velocity (3,) at joints q7 moving at dq7.
+
+        One Jacobian evaluation, which also places the TCP frame (cheaper than :meth:`fk`,
+        which places every frame of the model).
+        """
+        jac = self.jacobian(q7)
+        return self.data.oMf[self.frame_id].translation.copy(), jac[:3] @ np.asarray(dq7)
+
     def ik(self, target_pos: np.ndarray, target_rot: np.ndarray | None = None,
            q_seed: np.ndarray | None = None, **kwargs) -> tuple[np.ndarray, IKStatus]:
         """Solve the IK; return ``(q7, status)``. See :meth:`solve` for the keyword arguments."""

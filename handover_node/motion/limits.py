@@ -30,7 +30,9 @@ streams.
 Within these bounds the tracker is a cascade: ``v_des = sign(e) V_stop(|e|) + f v_ref`` from the
 position error ``e``, then ``a_des = sign(Δv) min(k_v |Δv|, Â(|Δv|))`` (no velocity overshoot),
 clipped to the interval above. ``hold()`` tracks ``v_des = 0``: it decelerates to a stop within
-the same limits.
+the same limits. ``clipped_ticks`` counts the ticks of :meth:`LimitFilter.step` with a reference
+on which some joint's ``a_des`` lay outside the interval (or the braking branch overrode it): the
+ticks on which the limits, not the reference, shaped the command.
 """
 
 from __future__ import annotations
@@ -124,6 +126,9 @@ class LimitFilter:
         self.v = np.zeros(7)
         self.a = np.zeros(7)
         self._ready = False
+        #: ticks with a reference on which the limits changed some joint's acceleration
+        self.clipped_ticks = 0
+        self._clipped = False
 
     @property
     def ready(self) -> bool:
@@ -170,9 +175,12 @@ class LimitFilter:
         if dq_ref is not None and kf > 0:
             ff = (np.asarray(dq_ref, dtype=float).reshape(7) * kf).tolist()
         p_out, v_out, a_out = self._p, self._v, self._a
+        self._clipped = False
         for i in range(7):
             p_out[i], v_out[i], a_out[i] = self._step1(i, p_out[i], v_out[i], a_out[i],
                                                        ref[i], ff[i])
+        if self._clipped and q_ref is not None:
+            self.clipped_ticks += 1
         self.p = np.array(p_out)
         self.v = np.array(v_out)
         self.a = np.array(a_out)
@@ -196,6 +204,7 @@ class LimitFilter:
         v_des = min(max(v_des, -cap_lo), cap_hi)
         dv = v_des - v
         a_des = math.copysign(min(kv * abs(dv), _a_hat1(abs(dv), jm, dt)), dv)
+        tracked = a_des
         if v > cap_hi:
             a_des = min(a_des, -am)
         elif v < -cap_lo:
@@ -207,6 +216,8 @@ class LimitFilter:
             a_new = min(max(a_des, lo), hi)
         else:  # unreachable from the invariant set; brake the acceleration towards 0
             a_new = min(max(0.0, a - jdt), a + jdt)
+        if a_new != tracked:
+            self._clipped = True
         v_new = v + a_new * dt
         return p + v_new * dt, v_new, a_new
 

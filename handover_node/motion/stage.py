@@ -24,13 +24,16 @@ from handover_node.motion.controller import ControllerOutput, HandoverController
 from handover_node.motion.kinematics import PandaKinematics
 from handover_node.motion.library import MotionLibrary
 
-__all__ = ['StageConfig', 'ControllerStep', 'ControllerStage', 'INPUTS', 'RESYNC_ERROR']
+__all__ = ['StageConfig', 'ControllerStep', 'ControllerStage', 'INPUTS', 'RESYNC_ERROR',
+           'TEMPO_RESOLUTION']
 
 #: Inputs whose age the stage tracks (keys of ages and counts in /diagnostics).
 INPUTS = ('graph', 'psm', 'joint_states', 'left_hand', 'right_hand', 'cues')
 #: rad: a joint state this far (on some joint) from the one before is a jump no arm makes in a
 #: period (75 rad/s at 4 ms): a restarted robot or simulator. The command stream restarts there.
 RESYNC_ERROR = 0.3
+#: The tempo goes out to the PSM when it changed by more than this (and every gripper_refresh).
+TEMPO_RESOLUTION = 0.002
 _TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout')
 
 
@@ -103,6 +106,9 @@ class ControllerStep:
     gripper : float or None
         The gripper command (m per finger) when one is due: it changed, or ``gripper_refresh``
         has passed.
+    tempo : float or None
+        The tempo asked of the PSM when one is due: it changed by more than
+        :data:`TEMPO_RESOLUTION`, or ``gripper_refresh`` has passed.
 
     """
 
@@ -111,6 +117,7 @@ class ControllerStep:
     release_refused: Optional[bool]
     hold_reason: str
     gripper: Optional[float] = None
+    tempo: Optional[float] = None
 
 
 class ControllerStage:
@@ -148,8 +155,8 @@ class ControllerStage:
         self._last_tick = -math.inf
         self._cues: Optional[Dict[str, float]] = None
         self._refused: Optional[bool] = None
-        self._gripper_sent: Optional[float] = None
-        self._gripper_age = 0
+        self._gripper_out = _OnChange(0.0, self.config.gripper_every)
+        self._tempo_out = _OnChange(TEMPO_RESOLUTION, self.config.gripper_every)
         self.last: Optional[ControllerOutput] = None
         self.hold_reason = 'waiting for /joint_states'
         self.ticks = 0
@@ -312,12 +319,23 @@ class ControllerStage:
         refused = None
         if core.release_refused is not self._refused:
             self._refused = refused = core.release_refused
-        return ControllerStep(out, tcp, refused, reason, self._gripper_due(out.gripper))
+        return ControllerStep(out, tcp, refused, reason, self._gripper_out.due(out.gripper),
+                              self._tempo_out.due(out.tempo))
 
-    def _gripper_due(self, gripper: float) -> Optional[float]:
-        """Return the gripper command if it changed or its refresh is due, else None."""
-        self._gripper_age += 1
-        if gripper == self._gripper_sent and self._gripper_age < self.config.gripper_every:
+
+class _OnChange:
+    """A value due when it changed by more than ``tolerance``, or every ``every`` ticks."""
+
+    def __init__(self, tolerance: float, every: int) -> None:
+        self.tolerance, self.every = tolerance, every
+        self._sent: Optional[float] = None
+        self._age = 0
+
+    def due(self, value: float) -> Optional[float]:
+        """Return ``value`` if it is due on this tick, else None."""
+        self._age += 1
+        if self._sent is not None and abs(value - self._sent) <= self.tolerance \
+                and self._age < self.every:
             return None
-        self._gripper_sent, self._gripper_age = gripper, 0
-        return gripper
+        self._sent, self._age = value, 0
+        return value

@@ -148,3 +148,44 @@ def test_divergence_latency_against_the_counterfactual():
     # moving the other way (further towards the person) never counts
     actual.ee[late, 0] = ee[late, 0] + 0.5 * (t[late] - 1.2) ** 2
     assert an.divergence_latency(actual, cf, an.CueChange(1.0, 'away')) is None
+
+
+def _min_jerk(amplitude: float, duration: float, dt: float = 0.004) -> np.ndarray:
+    tau = np.arange(0.0, duration + 1e-9, dt) / duration
+    return amplitude * tau ** 3 * (10 - 15 * tau + 6 * tau * tau)
+
+
+def test_log_dimensionless_jerk_is_independent_of_amplitude_and_time():
+    for amplitude, duration in ((0.3, 1.0), (0.05, 0.4), (1.0, 2.5)):
+        x = _min_jerk(amplitude, duration)
+        speed = np.abs(np.gradient(x, 0.004))
+        ldlj = an.log_dimensionless_jerk(speed, 0.004)
+        assert ldlj == pytest.approx(an.MIN_JERK_LDLJ, abs=0.05)
+    # a reach with a stop in the middle is less smooth
+    x = np.concatenate([_min_jerk(0.15, 0.5), 0.15 + _min_jerk(0.15, 0.5)[1:]])
+    assert an.log_dimensionless_jerk(np.abs(np.gradient(x, 0.004)), 0.004) < \
+        an.MIN_JERK_LDLJ - 1.0
+
+
+def test_cap_shares_count_moving_ticks_at_the_caps():
+    dt = 0.004
+    q = np.zeros((400, 7))
+    q[100:, 0] = 0.5 * an.A_MAX[0] * (np.arange(300) * dt) ** 2  # full-limit acceleration
+    q[250:, 0] = q[249, 0]                                           # then a stop
+    shares = an.cap_shares(q, dt)
+    moving = shares['moving_ticks']
+    assert 140 <= moving <= 150
+    assert shares['acceleration'] > 0.95
+    still = an.cap_shares(np.zeros((50, 7)), dt)
+    assert still == {'moving_ticks': 0, 'acceleration': 0.0, 'velocity': 0.0}
+
+
+def test_arrival_speed_when_the_tcp_first_comes_near_the_hand():
+    t = np.arange(0.0, 2.0, 0.004)
+    x = np.stack([0.2 * t, np.zeros_like(t), np.zeros_like(t)], axis=1)   # 0.2 m/s along x
+    hand = np.tile([0.35, 0.0, 0.0], (t.size, 1))
+    log = _log(t, x, hands={'left': hand, 'right': hand + [0.0, 5.0, 0.0]})
+    assert an.arrival_speed(log, 'left') == pytest.approx(0.2, rel=1e-6)
+    assert an.arrival_speed(log, 'right') is None
+    assert an.arrival_speed(log, 'none') is None
+    assert an.peak_speed_near(log) == pytest.approx(0.2, rel=1e-6)

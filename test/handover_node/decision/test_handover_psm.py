@@ -521,3 +521,35 @@ def test_config_errors_name_the_field(tmp_path):
     path.write_text('graph: [unclosed')
     with pytest.raises(ConfigError, match='invalid YAML'):
         load_handover_config(path)
+
+
+def _reach_phase_after(tempo: Optional[float], duration: float) -> float:
+    """Return the left reach's phase ``duration`` s after it passed 0.2, at a given tempo."""
+    r = mid_reach(0.2)
+    end = r.t + duration
+    while r.t < end - 1e-9:
+        if tempo is not None:
+            r.psm.set_tempo(tempo, r.t)
+        r.run(lambda t: person(left=1.0), r.t + DT)
+    return float(r.phase('holding->offer_left')[-1])
+
+
+def test_the_tempo_scales_the_time_of_the_dynamics():
+    full = _reach_phase_after(None, 0.4)
+    half = _reach_phase_after(0.5, 0.8)          # half the tempo, twice the time: same phase
+    assert half == pytest.approx(full, abs=0.02)
+    slow = _reach_phase_after(0.5, 0.4)
+    assert 0.2 < slow < full - 0.05
+
+
+def test_a_tempo_not_renewed_lapses_to_full_tempo():
+    r = Run()
+    r.psm.set_tempo(0.25, 0.0)
+    assert r.psm.tempo(0.1) == 0.25
+    assert r.psm.tempo(0.6) == 1.0
+
+
+@pytest.mark.parametrize('bad', [0.0, -0.5, 1.5, math.nan, math.inf])
+def test_a_tempo_outside_0_1_is_refused(bad):
+    with pytest.raises(ValueError, match='tempo'):
+        Run().psm.set_tempo(bad, 0.0)

@@ -250,3 +250,19 @@ def test_a_nan_feedforward_is_ignored():
         qa = a.step(q0 + 0.2, dq)[0]
         qb = b.step(q0 + 0.2, np.nan_to_num(dq))[0]
     assert np.all(np.isfinite(qa)) and np.array_equal(qa, qb)
+
+
+def test_the_clip_count_counts_only_the_ticks_the_limits_shaped():
+    lim = JointLimits.franka(LimitConfig())
+    dt = 0.004
+    f = LimitFilter(lim, dt, LimitConfig())
+    q0 = 0.5 * (lim.q_min + lim.q_max)
+    f.reset(q0)
+    t = np.arange(250) * dt
+    for tk in t:   # a slow sine, well inside every limit, with its velocity as feedforward
+        f.step(q0 + 0.01 * np.sin(tk), 0.01 * np.cos(tk) * np.ones(7))
+    assert f.clipped_ticks == 0
+    f.step(q0 + 1.0)  # a 1 rad step: the tracker asks for more than the limits allow
+    assert f.clipped_ticks == 1
+    f.hold()          # holding does not count
+    assert f.clipped_ticks == 1
