@@ -365,7 +365,8 @@ def reach_smoothness(log: RunLog, edges: Sequence[int], rest: float = 0.05) -> l
     """Return one record per reach (an episode of the `edges` columns above activation 0.5).
 
     A reach's movement runs from the last tick before its speed peak at which the TCP speed
-    was below `rest` of the peak to the first such tick after it. Each record has the times,
+    was below `rest` of the peak to the first such tick after it, or to the end of the episode
+    if that comes first (a release that follows at once). Each record has the times,
     the amplitude (m), the peak speed, and the log dimensionless jerk of the speed profile
     beside that of a minimum-jerk reach (:data:`MIN_JERK_LDLJ`).
     """
@@ -383,6 +384,7 @@ def reach_smoothness(log: RunLog, edges: Sequence[int], rest: float = 0.05) -> l
             after = np.flatnonzero(speed[peak:] < floor)
             i0 = int(before[-1]) if before.size else 0
             i1 = peak + int(after[0]) if after.size else len(speed) - 1
+            i1 = min(i1, max(stop, peak + 1), len(speed) - 1)
             out.append({'edge': log.edge_names[c], 't0': float(log.t[i0]),
                         't1': float(log.t[i1]),
                         'amplitude_m': float(np.linalg.norm(log.ee[i1] - log.ee[i0])),

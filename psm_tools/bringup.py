@@ -94,13 +94,16 @@ class Bringup:
         Run the clock in lockstep (the bridge's physics, or the bag player's ``/clock``, waits for
         each period's command), so that no node misses a tick on a loaded machine; the
         real-time factor is then an upper bound.
+    controller_params : dict, optional
+        handover_controller parameters over its parameter file (``motion_config``, ...).
 
     """
 
     def __init__(self, run_dir: str | pathlib.Path, scenario: str, behaviour: str = 'psm',
                  real_time_factor: float = 1.0, pose_bag: Optional[str] = None,
                  record: bool = True, echo: bool = False,
-                 env: Optional[dict] = None, lockstep: bool = False) -> None:
+                 env: Optional[dict] = None, lockstep: bool = False,
+                 controller_params: Optional[dict] = None) -> None:
         """Prepare the bringup; nothing is started yet."""
         self.run_dir = pathlib.Path(run_dir)
         self.scenario = scenario
@@ -111,6 +114,7 @@ class Bringup:
         self.echo = echo
         self.env = dict(env or {})
         self.lockstep = bool(lockstep)
+        self.controller_params = dict(controller_params or {})
         self.procs: list[NodeProcess] = []
         self.bag_dir = self.run_dir / 'bag'
         # /clock of a replayed bag: the bridge's own control rate
@@ -144,7 +148,8 @@ class Bringup:
                                                  behaviour=self.behaviour)))
         self._start('handover_controller', python_module_cmd(
             'handover_node.controller_node', *_ros_args(cfg / 'handover_controller.yaml',
-                                                        use_sim_time=True)))
+                                                        use_sim_time=True,
+                                                        **self.controller_params)))
         self._start('scene_publisher', python_module_cmd(
             'handover_node.scene_node', *_ros_args(cfg / 'scene_publisher.yaml',
                                                    use_sim_time=True)))

@@ -42,6 +42,18 @@ def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
         if 'travel_towards_person_m' in r:
             text += f', went on {100 * r["travel_towards_person_m"]:.1f} cm towards the person'
         rows.append((f'reaction to "{r["cue"]}" at {r["t"]:.2f} s', text))
+    mo = metrics['motion']
+    caps = mo['cap_share']
+    rows += [('moving ticks at the acceleration cap', f'{100 * caps["acceleration"]:.1f} %'),
+             ('moving ticks at the velocity cap', f'{100 * caps["velocity"]:.1f} %'),
+             ('TCP speed on reaching 10 cm of the receiving hand (m/s)',
+              _speed(mo['arrival_speed_mps'])),
+             ('peak TCP speed within 30 cm of a hand (m/s)',
+              _speed(mo['peak_speed_near_person_mps']))]
+    for reach in mo['reaches']:
+        rows.append((f'reach {reach["edge"]} at {reach["t0"]:.2f} s: log dimensionless jerk',
+                     f'{reach["ldlj"]:.2f} (minimum jerk {reach["ldlj_min_jerk"]:.2f}), '
+                     f'{reach["t1"] - reach["t0"]:.2f} s'))
     rows += [('max velocity / limit', f'{lr["velocity"]:.2f}'),
              ('max acceleration / limit', f'{lr["acceleration"]:.2f}'),
              ('max jerk / limit', f'{lr["jerk"]:.2f}'),
@@ -50,6 +62,10 @@ def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
              ('run folder', str(run_dir))]
     lines = ['| quantity | value |', '|---|---|'] + [f'| {a} | {b} |' for a, b in rows]
     return '\n'.join(lines)
+
+
+def _speed(v: Optional[float]) -> str:
+    return '–' if v is None else f'{v:.2f}'
 
 
 def _render(bag: pathlib.Path, out: pathlib.Path) -> Optional[str]:
@@ -74,6 +90,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='the physics waits for each period\'s command, so no node misses a '
                              'tick and a slow machine runs slower than --rtf (--no-lockstep: '
                              'the clock runs at --rtf whatever the nodes do, as on a robot)')
+    parser.add_argument('--motion-config', default='', metavar='FILE',
+                        help="the controller's motion YAML (default config/motion.yaml; "
+                             'config/motion_human_paced.yaml: the phase slows instead of the '
+                             'limit filter clipping)')
     parser.add_argument('--out', default='runs', help='parent folder of the run folder')
     parser.add_argument('--no-video', action='store_true', help='skip rendering the video')
     parser.add_argument('--echo', action='store_true', help="print the nodes' output")
@@ -97,7 +117,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     print(f'psm_handover demo: scenario {scenario.name} ({scenario.duration:.0f} s simulated), '
           f'behaviour {args.behaviour}, run folder {run_dir}', flush=True)
     with Bringup(run_dir, str(path), behaviour=args.behaviour, real_time_factor=args.rtf,
-                 echo=args.echo, lockstep=args.lockstep) as bringup:
+                 echo=args.echo, lockstep=args.lockstep,
+                 controller_params={'motion_config': args.motion_config}
+                 if args.motion_config else None) as bringup:
         print('starting nodes: sim_bridge, human_sim, psm_node, handover_controller, recorder',
               flush=True)
         bringup.start()

@@ -9,7 +9,10 @@ The whole suite, both behaviours, with a markdown and CSV table and comparison f
     psm-handover-eval --suite config/scenarios --out results/
 
 ``--motion-library DIR`` runs the controller with a library ``psm-learn`` wrote instead of the
-one learned from the synthetic demonstrations.
+one learned from the synthetic demonstrations; ``--motion-config FILE`` with another motion
+configuration (for example ``config/motion_human_paced.yaml``). A suite also writes
+``motion.md``: how the arm moved (moving ticks at the limit filter's caps, the ticks it clipped,
+TCP speeds near the person, the smoothness of each reach).
 
 Runs use the lock-step runner (:mod:`psm_tools.lockstep`): the same PSM, controller and physics
 objects the nodes wrap, stepped deterministically and faster than real time.
@@ -27,7 +30,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from typing import Optional, Sequence
 
-__all__ = ['main', 'evaluate_file', 'suite_table', 'first_offer_reaction',
+__all__ = ['main', 'evaluate_file', 'suite_table', 'motion_table', 'first_offer_reaction',
            'change_of_mind_reaction', 'BEHAVIOURS']
 
 BEHAVIOURS = ('psm', 'fsm')
@@ -35,6 +38,10 @@ COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_
            'handover_duration_s', 'reaction_offer_s', 'reaction_change_s', 'travel_after_away_m',
            'reversals', 'path_length_m', 'jerk_integral', 'velocity', 'acceleration', 'jerk',
            'min_margin_rad']
+MOTION_COLUMNS = ['scenario', 'behaviour', 'handover_duration_s', 'moving_ticks',
+                  'at_acceleration_cap', 'at_velocity_cap', 'clipped_ticks', 'slowed_ticks',
+                  'peak_speed_near_person_mps', 'arrival_speed_mps', 'reach_s', 'reach_ldlj',
+                  'min_jerk_ldlj']
 
 
 def _progress(name: str):
@@ -44,23 +51,26 @@ def _progress(name: str):
 
 
 def evaluate_file(path: str, behaviour: str = 'psm', quiet: bool = False,
-                  keep_log: bool = False, motion_library: str = ''):
+                  keep_log: bool = False, motion_library: str = '', motion_config: str = ''):
     """Run one scenario file; return its metrics dict (and the LockstepResult if `keep_log`).
 
-    ``motion_library`` is handover_controller's parameter: a learned library's directory, or ''
-    for the synthetic demonstrations.
+    ``motion_library`` and ``motion_config`` are handover_controller's parameters: a learned
+    library's directory ('' for the synthetic demonstrations) and a motion YAML ('' for
+    ``config/motion.yaml``).
     """
     from psm_tools.lockstep import run_scenario
     from sim_bridge.scenario import load_scenario
     from sim_bridge.system import SystemConfig
     scenario = load_scenario(path)
-    config = SystemConfig(handover_controller={'motion_library': motion_library})
+    config = SystemConfig(handover_controller={'motion_library': motion_library,
+                                               'motion_config': motion_config})
     result = run_scenario(scenario, behaviour=behaviour, config=config,
                           progress=None if quiet else _progress(f'{scenario.name}/{behaviour}'))
     metrics = dict(result.metrics)
     metrics['real_time_factor'] = round(result.real_time_factor, 2)
     metrics['scenario_file'] = str(path)
     metrics['motion_library'] = motion_library
+    metrics['motion_config'] = motion_config
     return (metrics, result) if keep_log else metrics
 
 
@@ -117,33 +127,58 @@ def format_cell(v) -> str:
     return str(v)
 
 
-def suite_table(metrics: Sequence[dict]) -> str:
-    """Return the markdown table of a suite run (one row per scenario and behaviour)."""
-    rows = [_row(m) for m in metrics]
-    lines = ['| ' + ' | '.join(COLUMNS) + ' |', '|' + '---|' * len(COLUMNS)]
+def _markdown(rows: Sequence[dict], columns: Sequence[str]) -> str:
+    lines = ['| ' + ' | '.join(columns) + ' |', '|' + '---|' * len(columns)]
     for r in rows:
-        lines.append('| ' + ' | '.join(format_cell(r[c]) for c in COLUMNS) + ' |')
+        lines.append('| ' + ' | '.join(format_cell(r[c]) for c in columns) + ' |')
     return '\n'.join(lines)
 
 
+def suite_table(metrics: Sequence[dict]) -> str:
+    """Return the markdown table of a suite run (one row per scenario and behaviour)."""
+    return _markdown([_row(m) for m in metrics], COLUMNS)
+
+
+def _motion_row(m: dict) -> dict:
+    mo = m['motion']
+    reaches = mo['reaches']
+    worst = min(reaches, key=lambda r: r['ldlj']) if reaches else None
+    return {'scenario': m['scenario'], 'behaviour': m['behaviour'],
+            'handover_duration_s': m.get('handover_duration_s'),
+            'moving_ticks': mo['cap_share']['moving_ticks'],
+            'at_acceleration_cap': mo['cap_share']['acceleration'],
+            'at_velocity_cap': mo['cap_share']['velocity'],
+            'clipped_ticks': mo.get('clipped_ticks'), 'slowed_ticks': mo.get('slowed_ticks'),
+            'peak_speed_near_person_mps': mo['peak_speed_near_person_mps'],
+            'arrival_speed_mps': mo['arrival_speed_mps'],
+            'reach_s': None if worst is None else worst['t1'] - worst['t0'],
+            'reach_ldlj': None if worst is None else worst['ldlj'],
+            'min_jerk_ldlj': None if worst is None else worst['ldlj_min_jerk']}
+
+
+def motion_table(metrics: Sequence[dict]) -> str:
+    """Return the markdown table of how the arm moved (the least smooth reach of each run)."""
+    return _markdown([_motion_row(m) for m in metrics], MOTION_COLUMNS)
+
+
 def _suite_job(args):
-    path, behaviour, motion_library = args
+    path, behaviour, motion_library, motion_config = args
     metrics, result = evaluate_file(path, behaviour, quiet=True, keep_log=True,
-                                    motion_library=motion_library)
+                                    motion_library=motion_library, motion_config=motion_config)
     return metrics, result
 
 
 def run_suite(directory: str, out: pathlib.Path, jobs: int, behaviours=BEHAVIOURS,
               figure_scenarios: Sequence[str] = ('switch_left_to_right', 'turn_away',
                                                  'glance_away'),
-              motion_library: str = '') -> list:
+              motion_library: str = '', motion_config: str = '') -> list:
     """Run every scenario of `directory` with every behaviour; write tables and figures."""
     from psm_tools.plots import plot_activations_phases, plot_comparison
     files = sorted(str(p) for p in pathlib.Path(directory).glob('*.yaml'))
     if not files:
         raise SystemExit(f'error: no scenario files (*.yaml) in {directory}')
     out.mkdir(parents=True, exist_ok=True)
-    work = [(f, b, motion_library) for f in files for b in behaviours]
+    work = [(f, b, motion_library, motion_config) for f in files for b in behaviours]
     results = {}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for k, (metrics, result) in enumerate(pool.map(_suite_job, work), 1):
@@ -158,6 +193,7 @@ def run_suite(directory: str, out: pathlib.Path, jobs: int, behaviours=BEHAVIOUR
     (out / 'suite.json').write_text(json.dumps(metrics, indent=1))
     table = suite_table(metrics)
     (out / 'suite.md').write_text(table + '\n')
+    (out / 'motion.md').write_text(motion_table(metrics) + '\n')
     with open(out / 'suite.csv', 'w', newline='') as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
@@ -193,16 +229,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--motion-library', default='', metavar='DIR',
                         help="the controller's primitives from this library (psm-learn) instead "
                              'of the synthetic demonstrations')
+    parser.add_argument('--motion-config', default='', metavar='FILE',
+                        help='the motion YAML of the controller (default config/motion.yaml)')
     args = parser.parse_args(argv)
     if args.suite:
         run_suite(args.suite, pathlib.Path(args.out), args.jobs,
-                  motion_library=args.motion_library)
+                  motion_library=args.motion_library, motion_config=args.motion_config)
         return 0
     if not args.scenario:
         parser.error('give a scenario file, or --suite DIR')
     try:
         metrics = evaluate_file(args.scenario, args.behaviour, quiet=args.quiet,
-                                motion_library=args.motion_library)
+                                motion_library=args.motion_library,
+                                motion_config=args.motion_config)
     except (OSError, ValueError) as exc:
         print(f'error: {args.scenario}: {exc}', file=sys.stderr)
         return 2

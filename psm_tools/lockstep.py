@@ -138,8 +138,12 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     it = arr['intent']
     log.cue_changes = cue_changes(arr['t'], it[:, 0], it[:, 1], it[:, 2])
     holder = system.sim.sim.holder
+    core = system.motion.core
     system.close()
     metrics = summarize(log, dt, final_holder=holder)
+    if core is not None:
+        metrics['motion'].update(clipped_ticks=core.filter.clipped_ticks,
+                                 slowed_ticks=core.tempo.slowed_ticks)
     metrics.update(scenario=scenario.name, behaviour=behaviour, duration_s=scenario.duration,
                    expected_outcome=scenario.outcome)
     if counterfactual and len(log.cue_changes) >= 2:

@@ -393,10 +393,38 @@ class MotionConfig:
     def from_yaml(cls, path: str | pathlib.Path | None = None) -> 'MotionConfig':
         """Load ``config/motion.yaml`` (default: the package's own)."""
         p = pathlib.Path(path) if path is not None else config_file('motion.yaml')
-        doc = read_yaml(p)
-        if not isinstance(doc, dict) or 'motion' not in doc:
-            raise ConfigError(f'{p}: expected a top-level "motion:" mapping')
         try:
-            return cls.from_dict(doc['motion'])
+            return cls.from_dict(_motion_mapping(p, ()))
         except (ValueError, TypeError, KeyError) as exc:
             raise ConfigError(f'{p}: {exc}') from exc
+
+
+def _motion_mapping(path: pathlib.Path, seen: tuple) -> dict[str, Any]:
+    """Return the ``motion:`` mapping of a file, merged over that of its ``base:`` file.
+
+    ``base`` (a path relative to the file) lets a file state only what differs from another:
+    its ``motion:`` entries replace the base's, mapping by mapping.
+    """
+    doc = read_yaml(path)
+    if not isinstance(doc, dict) or not isinstance(doc.get('motion'), dict):
+        raise ConfigError(f'{path}: expected a top-level "motion:" mapping')
+    base = doc.get('base')
+    if base is None:
+        return doc['motion']
+    if not isinstance(base, str):
+        raise ConfigError(f'{path}: base: expected a file name, got {base!r}')
+    base_path = (path.parent / base).resolve()
+    if base_path in seen or base_path == path.resolve():
+        raise ConfigError(f'{path}: base: {base} includes itself')
+    return _merge(_motion_mapping(base_path, seen + (path.resolve(),)), doc['motion'])
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """Return ``base`` with ``over`` merged in (mappings recursively, other values replaced)."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out

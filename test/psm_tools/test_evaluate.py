@@ -89,3 +89,23 @@ def test_a_saved_library_given_as_motion_library_runs_the_same(left_hand, tmp_pa
     skip = {'motion_library', 'real_time_factor'}
     assert {k: v for k, v in m.items() if k not in skip} == \
         {k: v for k, v in left_hand.items() if k not in skip}
+
+
+def test_human_paced_motion_slows_the_phase_instead_of_the_filter_clipping(left_hand, tmp_path):
+    """config/motion_human_paced.yaml: fewer ticks at the caps, a slow arrival at the hand."""
+    out = tmp_path / 'paced.json'
+    paced_file = str(REPO / 'config' / 'motion_human_paced.yaml')
+    code = evaluate.main([str(REPO / 'config' / 'scenarios' / 'left_hand.yaml'), '--json',
+                          str(out), '--quiet', '--motion-config', paced_file])
+    assert code == 0
+    paced = json.loads(out.read_text())
+    assert paced['motion_config'] == paced_file and left_hand['motion_config'] == ''
+    assert paced['outcome'] == 'left'
+    before, after = left_hand['motion'], paced['motion']
+    assert before['slowed_ticks'] == 0 < after['slowed_ticks']
+    assert after['clipped_ticks'] < 0.5 * before['clipped_ticks']
+    assert after['cap_share']['acceleration'] < 0.5 * before['cap_share']['acceleration']
+    assert after['arrival_speed_mps'] <= 0.10 < before['arrival_speed_mps']
+    rows = evaluate.motion_table([left_hand, paced]).splitlines()
+    assert rows[0].startswith('| scenario | behaviour | handover_duration_s |')
+    assert len(rows) == 4 and all(r.startswith('| left_hand | psm |') for r in rows[2:])
