@@ -4,8 +4,10 @@
 goes out: the age of each input and what a stale one means (Λ/Φ or joint states too old: the
 arm decelerates to a hold; a hand too old: it is no longer a target), the start of the command
 stream at the measured joints, a rebuild of the controller on a new graph that continues from
-the last command, the TCP pose for psm_node's contact cue at its own rate, and the edge of the
-release interlock's state (reported once per change). ``handover_controller`` converts messages
+the last command, the TCP pose for psm_node's contact cue at its own rate, the edge of the
+release interlock's state (reported once per change), and silence after the clock went back
+until a joint state of the new clock has come (the measured joints before it belong to the old
+clock: a restarted simulator's world may be elsewhere). ``handover_controller`` converts messages
 into these calls and publishes what :meth:`ControllerStage.tick` returns; the lock-step
 evaluation makes the same calls in the same order, so both run the same behaviour.
 """
@@ -269,12 +271,23 @@ class ControllerStage:
         return ''
 
     def tick(self, now: float) -> Optional[ControllerStep]:
-        """Run one command tick at ``now`` (s); None before the first joint state."""
+        """Run one command tick at ``now`` (s).
+
+        None before the first joint state, and after the clock went back until a joint state of
+        the new clock has come.
+        """
         if self._pending_hands:
             self._apply_hands(now)
         elapsed = now - self._last_tick  # more than a period after missed ticks
         self._last_tick = now
         if self._q is None:
+            return None
+        if self._arrival['joint_states'] > now:
+            # the clock went back (a restarted simulator, a looping bag): the latest joint state
+            # is of the old clock, so nothing goes out until one of the new clock has come; a
+            # jump of the joints then restarts the stream there (a glitch of the clock alone
+            # continues it)
+            self.hold_reason = 'the clock went back: waiting for /joint_states'
             return None
         tcp = None
         if self.ticks % self.config.tcp_every == 0:

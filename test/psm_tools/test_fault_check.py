@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
+from handover_node import interfaces as topics
+
 from handover_node.robot import Q_HOME
-from psm_tools.fault_check import check_limits, check_object, PERIOD
+from psm_tools.fault_check import _segments, check_limits, check_object, PERIOD
 from psm_tools.fault_suite import _state_of, FAULTS, main, MOMENTS
 
 
@@ -46,6 +50,28 @@ def test_limits_are_checked_per_controller_process():
     assert check_limits([q[:200], q[300:]], np.zeros(0))[0]
     assert not check_limits([np.concatenate([q[:200], q[300:] + 0.05])], np.zeros(0))[0]
     assert PERIOD == pytest.approx(0.004)
+
+
+def _desired(t: float, q: np.ndarray):
+    """Return a recorded /handover_controller/desired_joint_states entry (topic, t, message)."""
+    sec, frac = divmod(t, 1.0)
+    stamp = SimpleNamespace(sec=int(sec), nanosec=int(round(frac * 1e9)))
+    msg = SimpleNamespace(header=SimpleNamespace(stamp=stamp), position=list(q) + [0.04])
+    return topics.DESIRED_JOINT_STATES, int(t * 1e9), msg
+
+
+@pytest.mark.parametrize('continued', [0, 3])
+def test_a_restarted_simulators_clock_starts_a_stream(continued):
+    """Stamps going back start a new stream; old-stream commands on the new clock fail it."""
+    q = _smooth()
+    old = [_desired(4.0 + k * PERIOD, row) for k, row in enumerate(q[:300])]
+    # the new clock: ``continued`` commands still continue the old stream, then the arm's home
+    new = [q[300 + k] for k in range(continued)] + [q[0]] * 100
+    msgs = old + [_desired(k * PERIOD, row) for k, row in enumerate(new)]
+    _, starts, segments, gripper = _segments(msgs, [])
+    assert starts == [0, 300]
+    held, detail = check_limits(segments, gripper)
+    assert held == (continued == 0), detail
 
 
 def test_the_object_invariant():

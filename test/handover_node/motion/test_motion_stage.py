@@ -126,6 +126,31 @@ def test_a_jump_of_the_measured_joints_restarts_the_stream_there(library):
     assert stage.resyncs == 1  # the tracking lag of a moving arm is no jump
 
 
+@pytest.mark.parametrize('world', ['restarted', 'glitch'])
+def test_after_the_clock_goes_back_nothing_until_a_joint_state_of_the_new_clock(library, world):
+    """A clock gone back: silence until new joints; a restarted world resyncs, a glitch goes on."""
+    stage = make(library)
+    reach = (lambda t: edge('home', 'at_object', min(t / 1.5, 1.0), 1 / 1.5))
+    run(stage, 0.0, 150, psm=reach)
+    last = stage.last.q_cmd.copy()
+    assert stage.tick(0.0) is None  # the new clock: the joints of the old clock are not used
+    assert stage.hold_reason == 'the clock went back: waiting for /joint_states'
+    assert stage.tick(DT) is None
+    home = np.array(Q_HOME, dtype=float)
+    measured = home if world == 'restarted' else last
+    stage.on_joint_state(measured, np.zeros(7), 0.04, DT)
+    stage.on_psm(*reach(150 * DT), DT)
+    step = stage.tick(2 * DT)
+    assert step is not None and step.hold_reason == ''
+    if world == 'restarted':
+        assert stage.resyncs == 1
+        assert np.max(np.abs(step.output.q_cmd - home)) < 1e-3  # the first command: the joints
+    else:
+        assert stage.resyncs == 0
+        v = np.abs(step.output.q_cmd - last) / DT  # the stream goes on within the limits
+        assert np.all(v <= stage.core.filter.limits.v_max + 1e-9)
+
+
 def test_a_hand_counts_from_the_tick_after_its_arrival_and_expires(library):
     """A hand arriving at the tick's instant is used by the next tick; hand_timeout drops it."""
     stage = make(library, hand_timeout=0.2)
