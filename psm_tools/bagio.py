@@ -21,7 +21,8 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 __all__ = [
-    'typestore', 'read_messages', 'read_raw', 'bag_info', 'write_bag', 'to_builtin',
+    'typestore', 'read_messages', 'read_recorded', 'read_raw', 'bag_info', 'write_bag',
+    'to_builtin',
     'messages_equal', 'ros_message_class', 'bag_qos_to_rclpy', 'rclpy_qos_to_bag',
     'stamp_ns', 'BAG_VERSION',
 ]
@@ -69,6 +70,26 @@ def read_messages(bag_dir: str | pathlib.Path, topics: Optional[Sequence[str]] =
     store = typestore()
     return [(conn.topic, t_ns, store.deserialize_cdr(raw, conn.msgtype))
             for conn, t_ns, raw in read_raw(bag_dir, topics)]
+
+
+def read_recorded(bag_dir: str | pathlib.Path, topics: Optional[Sequence[str]] = None
+                  ) -> list[tuple[str, int, Any]]:
+    """Return ``[(topic, t_ns, msg)]`` of an MCAP bag in the order its messages were written.
+
+    That is the order the recorder received them. Time order interleaves two streams when the
+    recorder's clock went back (a restarted simulator starts its clock again); this order keeps
+    them apart.
+    """
+    from mcap.reader import make_reader
+    store = typestore()
+    out = []
+    for path in sorted(_check_bag(bag_dir).glob('*.mcap')):
+        with open(path, 'rb') as f:
+            for schema, channel, message in make_reader(f).iter_messages(
+                    topics=topics, log_time_order=False):
+                out.append((channel.topic, message.log_time,
+                            store.deserialize_cdr(message.data, schema.name)))
+    return out
 
 
 def bag_info(bag_dir: str | pathlib.Path) -> dict[str, Any]:

@@ -30,7 +30,7 @@ from handover_node import interfaces as topics
 from handover_node.decision.resume import resume_point
 from handover_node.robot import V_MAX
 from psm_tools.analysis import limit_ratios, min_position_margin
-from psm_tools.bagio import read_messages
+from psm_tools.bagio import read_recorded
 
 __all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_bag', 'PERIOD']
 
@@ -117,8 +117,8 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
     A new stream starts where a restarted controller took over (the restart time is the
     monitor's view of the clock, a little behind the killed process's last tick: the longest
     pause, of at least :data:`RESTART_GAP`, from just before it on) and where the stamps go back
-    (a restarted simulator's new clock). Returns the commands, the streams' first indices, the
-    streams and the gripper commands.
+    by more than a period (a restarted simulator's new clock; ``msgs`` in the order received).
+    Returns the commands, the streams' first indices, the streams and the gripper commands.
     """
     cuts = sorted(t for name, t, _ in restarts if name == 'handover_controller')
     commands = [m for topic, _, m in msgs if topic == topics.DESIRED_JOINT_STATES]
@@ -130,7 +130,7 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
                   and stamps[i] - stamps[i - 1] > RESTART_GAP]
         if window:
             starts.add(max(window, key=lambda i: stamps[i] - stamps[i - 1]))
-    starts |= {i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1] - 1.0}
+    starts |= {i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1] - PERIOD}
     bounds = sorted(starts) + [len(commands)]
     segments = [np.array([list(m.position[:7]) for m in commands[a:b]],
                          dtype=float).reshape(-1, 7) for a, b in zip(bounds, bounds[1:])]
@@ -173,7 +173,7 @@ def _restart_checks(msgs, record: RunRecord, commands: list, starts: Sequence[in
 
 def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]:
     """Run every invariant that applies to a fault run; ``{name: (held, detail)}``."""
-    msgs = read_messages(record.bag)
+    msgs = read_recorded(record.bag)  # as received: a restarted simulator's clock starts again
     # events carry no header: the recorder's (simulated) receive time
     events = [(t * 1e-9, m.data) for top, t, m in msgs if top == topics.EVENTS]
     out = {}

@@ -38,7 +38,7 @@ import time
 from typing import Dict, List, Optional, Sequence
 
 from handover_node import interfaces as topics
-from psm_tools.bagio import read_messages
+from psm_tools.bagio import read_recorded
 from psm_tools.bringup import Bringup, set_sim_paused
 from psm_tools.fault_check import RunRecord, check_run
 from psm_tools.procs import NodeProcess, python_module_cmd
@@ -139,7 +139,7 @@ def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord
 
 def _summary(bag: pathlib.Path, t_fault: float) -> tuple:
     """Return (outcome, handover time, the dominant states from the fault on) of a bag."""
-    msgs = read_messages(bag, [topics.EVENTS, topics.STATE])
+    msgs = read_recorded(bag, [topics.EVENTS, topics.STATE])  # as received (see fault_check)
     events = [(t * 1e-9, m.data) for top, t, m in msgs if top == topics.EVENTS]
     resets = [k for k, (_, e) in enumerate(events) if e == topics.EVENT_RESET]
     events = events[resets[-1]:] if resets else events  # the world since its last reset

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from bag_fixtures import DURATION_S, make_bag, QOS, START_NS, TOPICS
-from psm_tools.bagio import bag_info, messages_equal, read_messages
+from psm_tools.bagio import bag_info, messages_equal, read_messages, read_recorded, \
+    typestore, write_bag
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.waiting import wait_for
 
@@ -36,6 +37,16 @@ def _by_topic(messages):
     for topic, t_ns, msg in messages:
         out.setdefault(topic, []).append((t_ns, msg))
     return out
+
+
+def test_read_recorded_keeps_the_order_written_when_the_clock_went_back(tmp_path):
+    """A clock that starts again: time order interleaves the two streams, write order not."""
+    string = typestore().types['std_msgs/msg/String']
+    times = [1.0, 2.0, 3.0, 0.5, 1.5]  # a restarted simulator's clock from 0.5 s on
+    write_bag(tmp_path / 'bag', [('/events', 'std_msgs/msg/String', int(t * 1e9),
+                                  string(data=f'{k}')) for k, t in enumerate(times)])
+    assert [m.data for _, _, m in read_recorded(tmp_path / 'bag')] == ['0', '1', '2', '3', '4']
+    assert [m.data for _, _, m in read_messages(tmp_path / 'bag')] == ['3', '0', '4', '1', '2']
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
