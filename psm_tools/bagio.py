@@ -22,8 +22,7 @@ from rosbags.typesys import get_typestore, Stores
 
 __all__ = [
     'typestore', 'read_messages', 'read_recorded', 'read_raw', 'bag_info', 'write_bag',
-    'to_builtin',
-    'messages_equal', 'ros_message_class', 'bag_qos_to_rclpy', 'rclpy_qos_to_bag',
+    'to_builtin', 'messages_equal', 'ros_message_class', 'bag_qos_to_rclpy', 'rclpy_qos_to_bag',
     'stamp_ns', 'BAG_VERSION',
 ]
 
