@@ -7,7 +7,9 @@ injected when the handover reaches a moment, read from ``/psm/state``:
 
 - ``before_grasp``: ``home->at_object`` dominant (on the way to the object);
 - ``mid_reach``: 0.3 s after ``holding->offer_left`` becomes dominant;
-- ``at_offer``: ``offer_left`` dominant (the object held out at the hand);
+- ``at_offer``: ``holding->offer_left`` dominant at a phase of 0.9 or more, or ``offer_left``
+  dominant, whichever is seen first (the object arriving at the hand: with the hand already
+  there, the release may follow the reach before ``offer_left`` ever dominates);
 - ``release``: ``offer_left->home`` dominant (the gripper opening at the hand).
 
 The faults (:data:`FAULTS`): ``kill:<node>`` (SIGKILL and an immediate restart with the same
@@ -53,9 +55,11 @@ FAULTS = ([f'kill:{n}' for n in NODES]
              for s in ('0.5', '3')]
           + ['perception:0.2', 'perception:1', 'perception:5', 'conflict', 'clock_back',
              'clock_forward', 'storm', 'fuzz', 'params', 'recorder:SIGINT', 'recorder:SIGTERM'])
-#: moment -> (the dominant name of /psm/state that starts it, delay after it in sim s)
-MOMENTS = {'before_grasp': ('home->at_object', 0.0), 'mid_reach': ('holding->offer_left', 0.3),
-           'at_offer': ('offer_left', 0.0), 'release': ('offer_left->home', 0.0)}
+#: moment -> ({dominant name of /psm/state: the least phase that starts it}, delay in sim s)
+MOMENTS = {'before_grasp': ({'home->at_object': 0.0}, 0.0),
+           'mid_reach': ({'holding->offer_left': 0.0}, 0.3),
+           'at_offer': ({'holding->offer_left': 0.9, 'offer_left': 0.0}, 0.0),
+           'release': ({'offer_left->home': 0.0}, 0.0)}
 #: simulated seconds the run goes on after the fault ends
 AFTER = 6.0
 #: the latest simulated time a moment is waited for
@@ -87,6 +91,20 @@ def _state_of(message: str) -> str:
     """Return the dominant name of a /psm/state text (``'state holding 0.99'`` -> holding)."""
     parts = message.split()
     return parts[1] if len(parts) > 1 else message
+
+
+def _phase_of(message: str) -> float:
+    """Return the phase of a /psm/state text (0 for a state, which has none)."""
+    for part in message.split():
+        if part.startswith('phase='):
+            return float(part[len('phase='):])
+    return 0.0
+
+
+def _starts(moment: str, message: str) -> bool:
+    """Tell whether a /psm/state text starts ``moment`` (before its delay)."""
+    least = MOMENTS[moment][0].get(_state_of(message))
+    return least is not None and _phase_of(message) >= least
 
 
 def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord,
@@ -170,16 +188,16 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5) -> F
     restarted: list = []
     with Bringup(run_dir, SCENARIO, real_time_factor=rtf) as system:
         system.start()
-        name, delay = MOMENTS[moment]
+        delay = MOMENTS[moment][1]
         if fault != 'none':
             seen: Dict[str, float] = {}
 
             def reached(t: float, state: str) -> bool:
-                if name not in seen and t > 0.0 and _state_of(state) == name:
-                    seen[name] = t
-                return name in seen and t >= seen[name] + delay
+                if moment not in seen and t > 0.0 and _starts(moment, state):
+                    seen[moment] = t
+                return moment in seen and t >= seen[moment] + delay
             t_now = system.run(MOMENT_DEADLINE, until=reached)
-            if name in seen:
+            if moment in seen:
                 t_fault = t_now
                 try:
                     end = _inject(system, fault, t_fault, rtf, record, restarted)
@@ -187,7 +205,7 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5) -> F
                     note = str(exc).splitlines()[0]
                     end = t_fault
             else:
-                note = f'{name} never dominant before {MOMENT_DEADLINE:g} s'
+                note = f'{moment} not reached before {MOMENT_DEADLINE:g} s'
                 end = t_now
         else:
             end, t_fault = 0.0, 0.0

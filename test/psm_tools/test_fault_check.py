@@ -11,7 +11,7 @@ from handover_node import interfaces as topics
 
 from handover_node.robot import Q_HOME
 from psm_tools.fault_check import _segments, check_limits, check_object, PERIOD
-from psm_tools.fault_suite import _state_of, FAULTS, main, MOMENTS
+from psm_tools.fault_suite import _starts, _state_of, FAULTS, main, MOMENTS
 
 
 def _smooth(n: int = 500) -> np.ndarray:
@@ -87,6 +87,12 @@ def test_state_names_and_the_catalogue():
         == 'holding->offer_left'
     assert _state_of('state offer_left activation=0.990') == 'offer_left'
     assert set(MOMENTS) == {'before_grasp', 'mid_reach', 'at_offer', 'release'}
+    # the offer starts near the end of the reach, or at offer_left if that message is missed
+    reach = 'transition holding->offer_left activation=0.5 phase={:.3f}'
+    assert not _starts('at_offer', reach.format(0.85)) and _starts('at_offer', reach.format(0.9))
+    assert _starts('at_offer', 'state offer_left activation=0.502')
+    assert _starts('mid_reach', reach.format(0.077))
+    assert not _starts('release', 'state offer_left activation=0.502')
     for node in ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge'):
         assert f'kill:{node}' in FAULTS
 
