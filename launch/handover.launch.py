@@ -7,14 +7,17 @@ viewers (`/robot_description`, `/scene/markers`, `/tf`, `/tf_static`), all on si
 Its launch arguments are
 `scenario` (a file path or a name in config/scenarios), `behaviour` (`psm` or `fsm`),
 `real_time_factor` (a number; `2` and `2.0` alike), `lockstep` (`true`: the physics waits for
-every period's command, so no node misses a tick on a loaded machine).
+every period's command, so no node misses a tick on a loaded machine), `dds_transport` (Fast
+DDS's `FASTDDS_BUILTIN_TRANSPORTS` for the nodes: `UDPv4` by default, since a node stopped and
+resumed can cut a shared-memory path for good, see docs/faults.md; `DEFAULT` for shared memory
+and UDP).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -39,6 +42,9 @@ def generate_launch_description() -> LaunchDescription:
                               description='Simulation speed relative to wall-clock time'),
         DeclareLaunchArgument('lockstep', default_value='false',
                               description='The physics waits for every period\'s command'),
+        DeclareLaunchArgument('dds_transport', default_value='UDPv4',
+                              description='FASTDDS_BUILTIN_TRANSPORTS of the nodes'),
+        SetEnvironmentVariable('FASTDDS_BUILTIN_TRANSPORTS', LaunchConfiguration('dds_transport')),
         Node(package=PACKAGE, executable='sim_bridge', name='sim_bridge', output='screen',
              parameters=[os.path.join(config, 'sim_bridge.yaml'),
                          {'real_time_factor': rtf, 'lockstep': lockstep}]),

@@ -20,8 +20,12 @@ injectors of :mod:`psm_tools.fault_inject`), and ``recorder:SIGINT|SIGTERM``. Th
 are those of :mod:`psm_tools.fault_check`. An undisturbed run first gives the handover time
 that each run's delay is measured against.
 
+The nodes talk over the DDS transport ``--transport`` (Fast DDS's ``FASTDDS_BUILTIN_TRANSPORTS``;
+``UDPv4`` by default, as the launch file runs them: a process stopped and resumed can cut a
+shared-memory path for good, see docs/faults.md).
+
     psm-fault-suite --out results/faults [--faults kill:psm_node fuzz ...]
-        [--moments mid_reach ...] [--rtf 0.5] [--docs docs/faults.md]
+        [--moments mid_reach ...] [--rtf 0.5] [--transport UDPv4] [--docs docs/faults.md]
 
 Writes ``faults.json`` and ``faults.md`` (the table) into ``--out``, the bags and logs beside,
 and the table into the generated ``faults`` block of each ``--docs`` file.
@@ -46,7 +50,7 @@ from psm_tools.fault_check import RunRecord, check_run
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.report import replace_blocks
 
-__all__ = ['FAULTS', 'MOMENTS', 'FaultRun', 'run_fault', 'main']
+__all__ = ['FAULTS', 'MOMENTS', 'TRANSPORTS', 'FaultRun', 'run_fault', 'build_parser', 'main']
 
 SCENARIO = 'left_hand'
 NODES = ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge')
@@ -66,6 +70,8 @@ AFTER = 6.0
 MOMENT_DEADLINE = 14.0
 #: every run lasts at least this long (s of sim time; the undisturbed handover is at about 9-11)
 RUN_END = 16.0
+#: the DDS transports the nodes can be run on (values of Fast DDS's FASTDDS_BUILTIN_TRANSPORTS)
+TRANSPORTS = ('UDPv4', 'SHM', 'DEFAULT')
 
 
 @dataclasses.dataclass
@@ -179,14 +185,16 @@ def _summary(bag: pathlib.Path, t_fault: float) -> tuple:
     return outcome, (hands[0][0] if hands else None), path
 
 
-def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5) -> FaultRun:
-    """Run the scenario with ``fault`` at ``moment``; return the checked run."""
+def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
+              transport: str = 'UDPv4') -> FaultRun:
+    """Run the scenario with ``fault`` at ``moment`` on a DDS transport; return the checked run."""
     run_dir = out / f'{fault.replace(":", "_")}@{moment}'
     record = RunRecord(bag=run_dir / 'bag', exit_codes={})
     t_fault = None
     note = ''
     restarted: list = []
-    with Bringup(run_dir, SCENARIO, real_time_factor=rtf) as system:
+    with Bringup(run_dir, SCENARIO, real_time_factor=rtf,
+                 env={'FASTDDS_BUILTIN_TRANSPORTS': transport}) as system:
         system.start()
         delay = MOMENTS[moment][1]
         if fault != 'none':
@@ -238,15 +246,23 @@ def table(runs: Sequence[FaultRun], baseline: Optional[float]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Run the fault suite; exit 1 if an invariant failed."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return the command line parser of ``psm-fault-suite``."""
     parser = argparse.ArgumentParser(prog='psm-fault-suite', description=__doc__.split('\n')[0])
     parser.add_argument('--out', required=True, help='output folder')
     parser.add_argument('--faults', nargs='+', default=FAULTS, help='faults to run')
     parser.add_argument('--moments', nargs='+', default=list(MOMENTS), choices=list(MOMENTS))
     parser.add_argument('--rtf', type=float, default=0.5, help='real-time factor of the clock')
+    parser.add_argument('--transport', default='UDPv4', choices=TRANSPORTS,
+                        help='DDS transport of the nodes (FASTDDS_BUILTIN_TRANSPORTS)')
     parser.add_argument('--docs', nargs='*', default=[],
                         help="markdown files whose generated 'faults' block gets the table")
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the fault suite; exit 1 if an invariant failed."""
+    parser = build_parser()
     args = parser.parse_args(argv)
     for fault in args.faults:
         if fault not in FAULTS:
@@ -259,11 +275,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     def log(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
-    base = run_fault('none', 'mid_reach', out, args.rtf)
+    base = run_fault('none', 'mid_reach', out, args.rtf, args.transport)
     log(f'[0/{len(plan)}] undisturbed: {base.outcome} at {base.t_handover}')
     runs = []
     for k, (fault, moment) in enumerate(plan, 1):
-        run = run_fault(fault, moment, out, args.rtf)
+        run = run_fault(fault, moment, out, args.rtf, args.transport)
         runs.append(run)
         elapsed = time.monotonic() - start
         eta = elapsed / (k + 1) * (len(plan) - k)
@@ -271,7 +287,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         log(f'[{bar:<30}] {k}/{len(plan)} {fault}@{moment}: '
             f'{"held" if run.held else "FAILED"}, {run.outcome} (eta {eta / 60:.0f} min)')
     (out / 'faults.json').write_text(json.dumps(
-        {'baseline_handover_s': base.t_handover, 'baseline': dataclasses.asdict(base),
+        {'transport': args.transport, 'baseline_handover_s': base.t_handover,
+         'baseline': dataclasses.asdict(base),
          'runs': [dataclasses.asdict(r) for r in runs]}, indent=1))
     text = table(runs, base.t_handover)
     (out / 'faults.md').write_text(text)

@@ -51,6 +51,17 @@ def test_launch_scenario_default_exists():
     assert (REPO / 'config' / 'scenarios' / f'{default}.yaml').is_file()
 
 
+def test_launch_sets_the_dds_transport_the_fault_suite_runs_on():
+    """The nodes get the DDS transport of the fault suite's figures unless told otherwise."""
+    from psm_tools.fault_suite import build_parser, TRANSPORTS
+    text = LAUNCH.read_text()
+    default = re.search(r"'dds_transport', default_value='(\w+)'", text).group(1)
+    assert default == build_parser().get_default('transport')
+    assert default in TRANSPORTS
+    assert "SetEnvironmentVariable('FASTDDS_BUILTIN_TRANSPORTS', " \
+           "LaunchConfiguration('dds_transport'))" in text
+
+
 def _node_parameter_values() -> dict:
     """Return {(executable, parameter): value expression} of the Node(...) parameter dicts.
 
