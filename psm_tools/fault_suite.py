@@ -26,9 +26,12 @@ shared-memory path for good, see docs/faults.md).
 
     psm-fault-suite --out results/faults [--faults kill:psm_node fuzz ...]
         [--moments mid_reach ...] [--rtf 0.5] [--transport UDPv4] [--docs docs/faults.md]
+    psm-fault-suite --join results/faults results/faults-mid --docs docs/faults.md
 
 Writes ``faults.json`` and ``faults.md`` (the table) into ``--out``, the bags and logs beside,
-and the table into the generated ``faults`` block of each ``--docs`` file.
+and the table into the generated ``faults`` block of each ``--docs`` file. ``--join`` runs
+nothing: it makes one table of the ``faults.json`` of earlier passes, each pass's delays against
+its own undisturbed run.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ import pathlib
 import signal
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from handover_node import interfaces as topics
 from psm_tools.bagio import read_recorded
@@ -50,7 +53,8 @@ from psm_tools.fault_check import RunRecord, check_run
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.report import replace_blocks
 
-__all__ = ['FAULTS', 'MOMENTS', 'TRANSPORTS', 'FaultRun', 'run_fault', 'build_parser', 'main']
+__all__ = ['FAULTS', 'MOMENTS', 'TRANSPORTS', 'FaultRun', 'run_fault', 'join_tables',
+           'build_parser', 'main']
 
 SCENARIO = 'left_hand'
 NODES = ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge')
@@ -246,10 +250,30 @@ def table(runs: Sequence[FaultRun], baseline: Optional[float]) -> str:
     return '\n'.join(lines) + '\n'
 
 
+def join_tables(outs: Sequence[str]) -> Tuple[str, bool]:
+    """Return one table of the passes saved in ``outs`` and whether every run held."""
+    lines: List[str] = []
+    held = True
+    for out in outs:
+        data = json.loads((pathlib.Path(out) / 'faults.json').read_text())
+        runs = [FaultRun(**r) for r in data['runs']]
+        held &= all(r.held for r in runs)
+        rows = table(runs, data['baseline_handover_s']).splitlines()
+        lines += rows if not lines else rows[2:]  # one header
+    return '\n'.join(lines) + '\n', held
+
+
+def _write_docs(docs: Sequence[str], text: str) -> None:
+    """Put the table into the generated ``faults`` block of each file of ``docs``."""
+    for doc in docs:
+        path = pathlib.Path(doc)
+        path.write_text(replace_blocks(path.read_text(), {'faults': text}))
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the command line parser of ``psm-fault-suite``."""
     parser = argparse.ArgumentParser(prog='psm-fault-suite', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', required=True, help='output folder')
+    parser.add_argument('--out', help='output folder (required unless --join)')
     parser.add_argument('--faults', nargs='+', default=FAULTS, help='faults to run')
     parser.add_argument('--moments', nargs='+', default=list(MOMENTS), choices=list(MOMENTS))
     parser.add_argument('--rtf', type=float, default=0.5, help='real-time factor of the clock')
@@ -257,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help='DDS transport of the nodes (FASTDDS_BUILTIN_TRANSPORTS)')
     parser.add_argument('--docs', nargs='*', default=[],
                         help="markdown files whose generated 'faults' block gets the table")
+    parser.add_argument('--join', nargs='+', metavar='OUT',
+                        help='run nothing: one table of these earlier --out folders')
     return parser
 
 
@@ -264,6 +290,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run the fault suite; exit 1 if an invariant failed."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.join:
+        text, held = join_tables(args.join)
+        _write_docs(args.docs, text)
+        print(text)
+        return 0 if held else 1
+    if not args.out:
+        parser.error('--out is required (or --join)')
     for fault in args.faults:
         if fault not in FAULTS:
             parser.error(f'--faults: unknown fault {fault!r} (known: {", ".join(FAULTS)})')
@@ -292,9 +325,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
          'runs': [dataclasses.asdict(r) for r in runs]}, indent=1))
     text = table(runs, base.t_handover)
     (out / 'faults.md').write_text(text)
-    for doc in args.docs:
-        path = pathlib.Path(doc)
-        path.write_text(replace_blocks(path.read_text(), {'faults': text}))
+    _write_docs(args.docs, text)
     print(text)
     return 0 if all(r.held for r in runs) else 1
 

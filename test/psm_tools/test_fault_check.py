@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -95,6 +96,31 @@ def test_state_names_and_the_catalogue():
     assert not _starts('release', 'state offer_left activation=0.502')
     for node in ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge'):
         assert f'kill:{node}' in FAULTS
+
+
+def _pass(out, runs, baseline):
+    """Write a pass's faults.json (runs as FaultRun fields) into out."""
+    out.mkdir()
+    (out / 'faults.json').write_text(json.dumps({'baseline_handover_s': baseline, 'runs': runs}))
+
+
+def test_join_makes_one_table_of_two_passes(tmp_path):
+    """Each pass's delays against its own undisturbed run; one failure fails the command."""
+    run = dict(fault='kill:psm_node', moment='release', t_fault=9.2, outcome='handed over left',
+               t_handover=10.5, path=['home'], invariants={'limits': [True, 'v 0.90']})
+    failed = dict(run, fault='fuzz', moment='mid_reach',
+                  invariants={'object': [False, 'dropped']})
+    _pass(tmp_path / 'a', [run], 10.0)
+    _pass(tmp_path / 'b', [failed], 9.0)
+    doc = tmp_path / 'faults.md'
+    doc.write_text('x\n<!-- generated: faults -->\nold\n<!-- /generated -->\n')
+    code = main(['--join', str(tmp_path / 'a'), str(tmp_path / 'b'), '--docs', str(doc)])
+    assert code == 1
+    text = doc.read_text()
+    assert text.count('| fault | moment |') == 1 and 'old' not in text
+    row = '| `kill:psm_node` | release | 9.20 | all held | handed over left; home | +0.50 |'
+    assert row in text
+    assert '| `fuzz` | mid_reach | 9.20 | **object: dropped** |' in text and '+1.50 |' in text
 
 
 def test_an_unknown_fault_is_one_line(capsys):
