@@ -15,7 +15,11 @@ Run by :mod:`psm_tools.fault_suite` beside a running system, each for a given wa
   handover_controller, set requests as ``ros2 param set`` sends them with a wrong type, NaN and
   values beyond the descriptor's range; prints ``params: <sent> sent, <accepted> accepted``.
 
-    python -m psm_tools.fault_inject KIND --seconds S [--seed N]
+    python -m psm_tools.fault_inject KIND --seconds S [--seed N] [--armed]
+
+With ``--armed`` the injector starts, joins the ROS graph, prints :data:`ARMED` and waits for
+SIGUSR1 before it injects: the suite starts it early, so that the fault begins at the moment
+chosen rather than after a process start (seconds on a loaded machine).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from __future__ import annotations
 import argparse
 import collections
 import math
+import signal
 import sys
 import time
 from typing import Callable, Dict, List
@@ -31,7 +36,10 @@ import numpy as np
 
 KINDS = ('conflict', 'clock_back', 'clock_forward', 'fuzz', 'storm', 'params')
 
-__all__ = ['KINDS', 'main']
+__all__ = ['KINDS', 'ARMED', 'main']
+
+#: The line an ``--armed`` injector prints once it waits for SIGUSR1.
+ARMED = 'armed: waiting for SIGUSR1'
 
 _BAD_FLOATS = (math.nan, math.inf, -math.inf, 1e300, -1e300)
 
@@ -224,7 +232,11 @@ def main(argv=None) -> int:
     parser.add_argument('kind', choices=KINDS)
     parser.add_argument('--seconds', type=float, default=2.0)
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--armed', action='store_true',
+                        help=f'print "{ARMED}" and inject on SIGUSR1')
     args = parser.parse_args(argv)
+    fired = {'go': not args.armed}
+    signal.signal(signal.SIGUSR1, lambda *_: fired.__setitem__('go', True))
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from geometry_msgs.msg import PoseStamped
@@ -240,6 +252,10 @@ def main(argv=None) -> int:
     clock: Dict[str, float] = {'t': -1.0}
     node.create_subscription(Clock, topics.CLOCK, lambda m: clock.__setitem__(
         't', m.clock.sec + 1e-9 * m.clock.nanosec), profile(topics.STREAMS[topics.CLOCK].qos))
+    if args.armed:
+        print(ARMED, flush=True)
+        while not fired['go']:
+            executor.spin_once(timeout_sec=0.01)
     rng = np.random.default_rng(args.seed)
     period = 1.0
     if args.kind == 'conflict':

@@ -50,6 +50,7 @@ from handover_node import interfaces as topics
 from psm_tools.bagio import read_recorded
 from psm_tools.bringup import Bringup, set_sim_paused
 from psm_tools.fault_check import RunRecord, check_run
+from psm_tools.fault_inject import ARMED, KINDS
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.report import replace_blocks
 
@@ -117,11 +118,35 @@ def _starts(moment: str, message: str) -> bool:
     return least is not None and _phase_of(message) >= least
 
 
+#: seconds an injector's process is given to start and join the ROS graph (see :func:`_arm`)
+ARM_TIMEOUT = 60.0
+#: wall seconds each injector injects for (1 s unless named)
+INJECT_SECONDS = {'conflict': 2.0, 'storm': 2.0, 'fuzz': 3.0}
+
+
+def _injector_kind(fault: str) -> Optional[str]:
+    """Return the :mod:`psm_tools.fault_inject` kind of ``fault`` (None if not one of them)."""
+    kind = fault.partition(':')[0]
+    return kind if kind in KINDS else None
+
+
+def _arm(kind: str) -> NodeProcess:
+    """Start the injector ``kind`` armed and wait until it waits for its signal."""
+    injector = NodeProcess(python_module_cmd(
+        'psm_tools.fault_inject', kind, '--seconds', str(INJECT_SECONDS.get(kind, 1.0)),
+        '--armed'), name=f'fault_{kind}')
+    if not injector.wait_for_output(ARMED, timeout=ARM_TIMEOUT):
+        injector.stop()
+        raise RuntimeError(f'fault injector {kind} did not arm:\n{injector.output}')
+    return injector
+
+
 def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord,
-            restarted: list) -> float:
+            restarted: list, injector: Optional[NodeProcess] = None) -> float:
     """Inject ``fault`` into the running system at sim time ``t``; return when it ended (sim).
 
-    A restarted process is appended to ``restarted`` as ``(name, t, process)``.
+    A restarted process is appended to ``restarted`` as ``(name, t, process)``; ``injector`` is
+    the armed process of a :mod:`psm_tools.fault_inject` fault (:func:`_arm`).
     """
     kind, _, arg = fault.partition(':')
     procs = {p.name: p for p in system.procs}
@@ -152,9 +177,8 @@ def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord
         record.recorder_signalled = True
         system.procs.remove(recorder)
         return t
-    seconds = {'conflict': 2.0, 'storm': 2.0, 'fuzz': 3.0}.get(kind, 1.0)
-    injector = NodeProcess(python_module_cmd('psm_tools.fault_inject', kind, '--seconds',
-                                             str(seconds)), name=f'fault_{kind}')
+    seconds = INJECT_SECONDS.get(kind, 1.0)
+    os.kill(injector.pid, signal.SIGUSR1)
     code = injector.wait(120.0)
     if kind == 'params':
         summary = injector.lines[-1] if injector.lines else 'params: no output'
@@ -197,6 +221,8 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
     t_fault = None
     note = ''
     restarted: list = []
+    kind = _injector_kind(fault)
+    injector = _arm(kind) if kind else None  # before the clock runs: the moment is not missed
     with Bringup(run_dir, SCENARIO, real_time_factor=rtf,
                  env={'FASTDDS_BUILTIN_TRANSPORTS': transport}) as system:
         system.start()
@@ -212,7 +238,7 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
             if moment in seen:
                 t_fault = t_now
                 try:
-                    end = _inject(system, fault, t_fault, rtf, record, restarted)
+                    end = _inject(system, fault, t_fault, rtf, record, restarted, injector)
                 except RuntimeError as exc:
                     note = str(exc).splitlines()[0]
                     end = t_fault
@@ -227,6 +253,8 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
         except RuntimeError as exc:
             note = note or str(exc).splitlines()[0]
         record.exit_codes.update(system.stop())
+    if injector is not None and injector.running():  # the moment never came
+        injector.stop()
     record.restarts = [(n, t, proc.output) for n, t, proc in restarted]
     invariants = {k: list(v) for k, v in check_run(record, t_end).items()}
     outcome, t_handover, path = _summary(record.bag, t_fault or 0.0)
