@@ -13,8 +13,12 @@ from typing import Optional, Sequence
 import numpy as np
 
 from handover_node.decision.cues import MAX_COORDINATE
-from handover_node.robot import V_MAX
+from handover_node.robot import GRIPPER_MAX_OPENING, V_MAX
 from sim_bridge.physics import HandoverSim, SimConfig, check_vector, steps_per_period
+
+#: m: a gripper command up to this far outside [0, GRIPPER_MAX_OPENING] is clamped (rounding);
+#: farther, no controller of this gripper sent it, and it is rejected
+GRIPPER_BEYOND = 0.005
 
 
 @dataclasses.dataclass(frozen=True)
@@ -244,10 +248,18 @@ class BridgeCore:
         return bool(np.any(np.abs(q - last) > reach))
 
     def on_gripper_command(self, values: Sequence[float]) -> str:
-        """Apply a gripper command (1 value); return ``'ok'``, ``'clamped'`` or ``'rejected'``."""
+        """Apply a gripper command (1 value); return ``'ok'``, ``'clamped'`` or ``'rejected'``.
+
+        A command farther than :data:`GRIPPER_BEYOND` outside [0, GRIPPER_MAX_OPENING] is
+        rejected, not clamped: clamped, 0.1 m or 1e300 (a second publisher, a fuzzed message)
+        would open the gripper fully and drop what it holds.
+        """
         try:
             opening = check_vector(values, 1, 'gripper command')[0]
         except ValueError:
+            self.stats.rejected_gripper += 1
+            return 'rejected'
+        if not -GRIPPER_BEYOND <= opening <= GRIPPER_MAX_OPENING + GRIPPER_BEYOND:
             self.stats.rejected_gripper += 1
             return 'rejected'
         if self.sim.set_gripper_command(opening):

@@ -20,12 +20,15 @@ def test_commands_counted_and_timeout_holds() -> None:
     assert core.on_gripper_command([]) == 'rejected'
     assert core.on_human('torso', [np.nan, 0, 0]) is False
     assert core.on_arm_command(np.r_[Q_HOME[:5], 4.0, Q_HOME[6]]) == 'clamped'
-    assert core.on_gripper_command([-0.01]) == 'clamped'
+    assert core.on_gripper_command([-0.001]) == 'clamped'
+    # far beyond the gripper's range: a second publisher or a fuzzed message, not clamped open
+    assert core.on_gripper_command([0.1]) == 'rejected'
+    assert core.on_gripper_command([1e300]) == 'rejected'
     target = Q_HOME + [0.5, 0, 0, 0, 0, 0, 0]
     assert core.on_arm_command(target) == 'ok'
     s = core.stats
     assert (s.rejected_arm, s.rejected_gripper, s.rejected_human, s.clamped_arm,
-            s.clamped_gripper) == (2, 1, 1, 1, 1)
+            s.clamped_gripper) == (2, 3, 1, 1, 1)
     for _ in range(20):  # 0.08 s: not yet timed out, the arm is on its way
         core.tick()
     assert core.stats.timeouts == 0
