@@ -7,7 +7,9 @@ injected when the handover reaches a moment, read from ``/psm/state``:
 
 - ``before_grasp``: ``home->at_object`` dominant (on the way to the object);
 - ``mid_reach``: 0.3 s after ``holding->offer_left`` becomes dominant;
-- ``at_offer``: ``offer_left`` dominant (the object held out at the hand);
+- ``at_offer``: ``holding->offer_left`` dominant at a phase of 0.9 or more, or ``offer_left``
+  dominant, whichever is seen first (the object arriving at the hand: with the hand already
+  there, the release may follow the reach before ``offer_left`` ever dominates);
 - ``release``: ``offer_left->home`` dominant (the gripper opening at the hand).
 
 The faults (:data:`FAULTS`): ``kill:<node>`` (SIGKILL and an immediate restart with the same
@@ -18,11 +20,18 @@ injectors of :mod:`psm_tools.fault_inject`), and ``recorder:SIGINT|SIGTERM``. Th
 are those of :mod:`psm_tools.fault_check`. An undisturbed run first gives the handover time
 that each run's delay is measured against.
 
+The nodes talk over the DDS transport ``--transport`` (Fast DDS's ``FASTDDS_BUILTIN_TRANSPORTS``;
+``UDPv4`` by default, as the launch file runs them: a process stopped and resumed can cut a
+shared-memory path for good, see docs/faults.md).
+
     psm-fault-suite --out results/faults [--faults kill:psm_node fuzz ...]
-        [--moments mid_reach ...] [--rtf 0.5] [--docs docs/faults.md]
+        [--moments mid_reach ...] [--rtf 0.5] [--transport UDPv4] [--docs docs/faults.md]
+    psm-fault-suite --join results/faults results/faults-mid --docs docs/faults.md
 
 Writes ``faults.json`` and ``faults.md`` (the table) into ``--out``, the bags and logs beside,
-and the table into the generated ``faults`` block of each ``--docs`` file.
+and the table into the generated ``faults`` block of each ``--docs`` file. ``--join`` runs
+nothing: it makes one table of the ``faults.json`` of earlier passes, each pass's delays against
+its own undisturbed run.
 """
 
 from __future__ import annotations
@@ -35,16 +44,18 @@ import pathlib
 import signal
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from handover_node import interfaces as topics
-from psm_tools.bagio import read_messages
+from psm_tools.bagio import read_recorded
 from psm_tools.bringup import Bringup, set_sim_paused
 from psm_tools.fault_check import RunRecord, check_run
+from psm_tools.fault_inject import ARMED, KINDS
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.report import replace_blocks
 
-__all__ = ['FAULTS', 'MOMENTS', 'FaultRun', 'run_fault', 'main']
+__all__ = ['FAULTS', 'MOMENTS', 'TRANSPORTS', 'FaultRun', 'run_fault', 'join_tables',
+           'build_parser', 'main']
 
 SCENARIO = 'left_hand'
 NODES = ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge')
@@ -53,15 +64,19 @@ FAULTS = ([f'kill:{n}' for n in NODES]
              for s in ('0.5', '3')]
           + ['perception:0.2', 'perception:1', 'perception:5', 'conflict', 'clock_back',
              'clock_forward', 'storm', 'fuzz', 'params', 'recorder:SIGINT', 'recorder:SIGTERM'])
-#: moment -> (the dominant name of /psm/state that starts it, delay after it in sim s)
-MOMENTS = {'before_grasp': ('home->at_object', 0.0), 'mid_reach': ('holding->offer_left', 0.3),
-           'at_offer': ('offer_left', 0.0), 'release': ('offer_left->home', 0.0)}
+#: moment -> ({dominant name of /psm/state: the least phase that starts it}, delay in sim s)
+MOMENTS = {'before_grasp': ({'home->at_object': 0.0}, 0.0),
+           'mid_reach': ({'holding->offer_left': 0.0}, 0.3),
+           'at_offer': ({'holding->offer_left': 0.9, 'offer_left': 0.0}, 0.0),
+           'release': ({'offer_left->home': 0.0}, 0.0)}
 #: simulated seconds the run goes on after the fault ends
 AFTER = 6.0
 #: the latest simulated time a moment is waited for
 MOMENT_DEADLINE = 14.0
 #: every run lasts at least this long (s of sim time; the undisturbed handover is at about 9-11)
 RUN_END = 16.0
+#: the DDS transports the nodes can be run on (values of Fast DDS's FASTDDS_BUILTIN_TRANSPORTS)
+TRANSPORTS = ('UDPv4', 'SHM', 'DEFAULT')
 
 
 @dataclasses.dataclass
@@ -89,11 +104,49 @@ def _state_of(message: str) -> str:
     return parts[1] if len(parts) > 1 else message
 
 
+def _phase_of(message: str) -> float:
+    """Return the phase of a /psm/state text (0 for a state, which has none)."""
+    for part in message.split():
+        if part.startswith('phase='):
+            return float(part[len('phase='):])
+    return 0.0
+
+
+def _starts(moment: str, message: str) -> bool:
+    """Tell whether a /psm/state text starts ``moment`` (before its delay)."""
+    least = MOMENTS[moment][0].get(_state_of(message))
+    return least is not None and _phase_of(message) >= least
+
+
+#: seconds an injector's process is given to start and join the ROS graph (see :func:`_arm`)
+ARM_TIMEOUT = 60.0
+#: wall seconds each injector injects for (1 s unless named)
+INJECT_SECONDS = {'conflict': 2.0, 'storm': 2.0, 'fuzz': 3.0}
+
+
+def _injector_kind(fault: str) -> Optional[str]:
+    """Return the :mod:`psm_tools.fault_inject` kind of ``fault`` (None if not one of them)."""
+    kind = fault.partition(':')[0]
+    return kind if kind in KINDS else None
+
+
+def _arm(kind: str) -> NodeProcess:
+    """Start the injector ``kind`` armed and wait until it waits for its signal."""
+    injector = NodeProcess(python_module_cmd(
+        'psm_tools.fault_inject', kind, '--seconds', str(INJECT_SECONDS.get(kind, 1.0)),
+        '--armed'), name=f'fault_{kind}')
+    if not injector.wait_for_output(ARMED, timeout=ARM_TIMEOUT):
+        injector.stop()
+        raise RuntimeError(f'fault injector {kind} did not arm:\n{injector.output}')
+    return injector
+
+
 def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord,
-            restarted: list) -> float:
+            restarted: list, injector: Optional[NodeProcess] = None) -> float:
     """Inject ``fault`` into the running system at sim time ``t``; return when it ended (sim).
 
-    A restarted process is appended to ``restarted`` as ``(name, t, process)``.
+    A restarted process is appended to ``restarted`` as ``(name, t, process)``; ``injector`` is
+    the armed process of a :mod:`psm_tools.fault_inject` fault (:func:`_arm`).
     """
     kind, _, arg = fault.partition(':')
     procs = {p.name: p for p in system.procs}
@@ -124,9 +177,8 @@ def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord
         record.recorder_signalled = True
         system.procs.remove(recorder)
         return t
-    seconds = {'conflict': 2.0, 'storm': 2.0, 'fuzz': 3.0}.get(kind, 1.0)
-    injector = NodeProcess(python_module_cmd('psm_tools.fault_inject', kind, '--seconds',
-                                             str(seconds)), name=f'fault_{kind}')
+    seconds = INJECT_SECONDS.get(kind, 1.0)
+    os.kill(injector.pid, signal.SIGUSR1)
     code = injector.wait(120.0)
     if kind == 'params':
         summary = injector.lines[-1] if injector.lines else 'params: no output'
@@ -139,7 +191,7 @@ def _inject(system: Bringup, fault: str, t: float, rtf: float, record: RunRecord
 
 def _summary(bag: pathlib.Path, t_fault: float) -> tuple:
     """Return (outcome, handover time, the dominant states from the fault on) of a bag."""
-    msgs = read_messages(bag, [topics.EVENTS, topics.STATE])
+    msgs = read_recorded(bag, [topics.EVENTS, topics.STATE])  # as received (see fault_check)
     events = [(t * 1e-9, m.data) for top, t, m in msgs if top == topics.EVENTS]
     resets = [k for k, (_, e) in enumerate(events) if e == topics.EVENT_RESET]
     events = events[resets[-1]:] if resets else events  # the world since its last reset
@@ -161,33 +213,37 @@ def _summary(bag: pathlib.Path, t_fault: float) -> tuple:
     return outcome, (hands[0][0] if hands else None), path
 
 
-def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5) -> FaultRun:
-    """Run the scenario with ``fault`` at ``moment``; return the checked run."""
+def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
+              transport: str = 'UDPv4') -> FaultRun:
+    """Run the scenario with ``fault`` at ``moment`` on a DDS transport; return the checked run."""
     run_dir = out / f'{fault.replace(":", "_")}@{moment}'
     record = RunRecord(bag=run_dir / 'bag', exit_codes={})
     t_fault = None
     note = ''
     restarted: list = []
-    with Bringup(run_dir, SCENARIO, real_time_factor=rtf) as system:
+    kind = _injector_kind(fault)
+    injector = _arm(kind) if kind else None  # before the clock runs: the moment is not missed
+    with Bringup(run_dir, SCENARIO, real_time_factor=rtf,
+                 env={'FASTDDS_BUILTIN_TRANSPORTS': transport}) as system:
         system.start()
-        name, delay = MOMENTS[moment]
+        delay = MOMENTS[moment][1]
         if fault != 'none':
             seen: Dict[str, float] = {}
 
             def reached(t: float, state: str) -> bool:
-                if name not in seen and t > 0.0 and _state_of(state) == name:
-                    seen[name] = t
-                return name in seen and t >= seen[name] + delay
+                if moment not in seen and t > 0.0 and _starts(moment, state):
+                    seen[moment] = t
+                return moment in seen and t >= seen[moment] + delay
             t_now = system.run(MOMENT_DEADLINE, until=reached)
-            if name in seen:
+            if moment in seen:
                 t_fault = t_now
                 try:
-                    end = _inject(system, fault, t_fault, rtf, record, restarted)
+                    end = _inject(system, fault, t_fault, rtf, record, restarted, injector)
                 except RuntimeError as exc:
                     note = str(exc).splitlines()[0]
                     end = t_fault
             else:
-                note = f'{name} never dominant before {MOMENT_DEADLINE:g} s'
+                note = f'{moment} not reached before {MOMENT_DEADLINE:g} s'
                 end = t_now
         else:
             end, t_fault = 0.0, 0.0
@@ -197,6 +253,8 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5) -> F
         except RuntimeError as exc:
             note = note or str(exc).splitlines()[0]
         record.exit_codes.update(system.stop())
+    if injector is not None and injector.running():  # the moment never came
+        injector.stop()
     record.restarts = [(n, t, proc.output) for n, t, proc in restarted]
     invariants = {k: list(v) for k, v in check_run(record, t_end).items()}
     outcome, t_handover, path = _summary(record.bag, t_fault or 0.0)
@@ -220,16 +278,53 @@ def table(runs: Sequence[FaultRun], baseline: Optional[float]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Run the fault suite; exit 1 if an invariant failed."""
+def join_tables(outs: Sequence[str]) -> Tuple[str, bool]:
+    """Return one table of the passes saved in ``outs`` and whether every run held."""
+    lines: List[str] = []
+    held = True
+    for out in outs:
+        data = json.loads((pathlib.Path(out) / 'faults.json').read_text())
+        runs = [FaultRun(**r) for r in data['runs']]
+        held &= all(r.held for r in runs)
+        rows = table(runs, data['baseline_handover_s']).splitlines()
+        lines += rows if not lines else rows[2:]  # one header
+    return '\n'.join(lines) + '\n', held
+
+
+def _write_docs(docs: Sequence[str], text: str) -> None:
+    """Put the table into the generated ``faults`` block of each file of ``docs``."""
+    for doc in docs:
+        path = pathlib.Path(doc)
+        path.write_text(replace_blocks(path.read_text(), {'faults': text}))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the command line parser of ``psm-fault-suite``."""
     parser = argparse.ArgumentParser(prog='psm-fault-suite', description=__doc__.split('\n')[0])
-    parser.add_argument('--out', required=True, help='output folder')
+    parser.add_argument('--out', help='output folder (required unless --join)')
     parser.add_argument('--faults', nargs='+', default=FAULTS, help='faults to run')
     parser.add_argument('--moments', nargs='+', default=list(MOMENTS), choices=list(MOMENTS))
     parser.add_argument('--rtf', type=float, default=0.5, help='real-time factor of the clock')
+    parser.add_argument('--transport', default='UDPv4', choices=TRANSPORTS,
+                        help='DDS transport of the nodes (FASTDDS_BUILTIN_TRANSPORTS)')
     parser.add_argument('--docs', nargs='*', default=[],
                         help="markdown files whose generated 'faults' block gets the table")
+    parser.add_argument('--join', nargs='+', metavar='OUT',
+                        help='run nothing: one table of these earlier --out folders')
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the fault suite; exit 1 if an invariant failed."""
+    parser = build_parser()
     args = parser.parse_args(argv)
+    if args.join:
+        text, held = join_tables(args.join)
+        _write_docs(args.docs, text)
+        print(text)
+        return 0 if held else 1
+    if not args.out:
+        parser.error('--out is required (or --join)')
     for fault in args.faults:
         if fault not in FAULTS:
             parser.error(f'--faults: unknown fault {fault!r} (known: {", ".join(FAULTS)})')
@@ -241,11 +336,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     def log(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
-    base = run_fault('none', 'mid_reach', out, args.rtf)
+    base = run_fault('none', 'mid_reach', out, args.rtf, args.transport)
     log(f'[0/{len(plan)}] undisturbed: {base.outcome} at {base.t_handover}')
     runs = []
     for k, (fault, moment) in enumerate(plan, 1):
-        run = run_fault(fault, moment, out, args.rtf)
+        run = run_fault(fault, moment, out, args.rtf, args.transport)
         runs.append(run)
         elapsed = time.monotonic() - start
         eta = elapsed / (k + 1) * (len(plan) - k)
@@ -253,13 +348,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         log(f'[{bar:<30}] {k}/{len(plan)} {fault}@{moment}: '
             f'{"held" if run.held else "FAILED"}, {run.outcome} (eta {eta / 60:.0f} min)')
     (out / 'faults.json').write_text(json.dumps(
-        {'baseline_handover_s': base.t_handover, 'baseline': dataclasses.asdict(base),
+        {'transport': args.transport, 'baseline_handover_s': base.t_handover,
+         'baseline': dataclasses.asdict(base),
          'runs': [dataclasses.asdict(r) for r in runs]}, indent=1))
     text = table(runs, base.t_handover)
     (out / 'faults.md').write_text(text)
-    for doc in args.docs:
-        path = pathlib.Path(doc)
-        path.write_text(replace_blocks(path.read_text(), {'faults': text}))
+    _write_docs(args.docs, text)
     print(text)
     return 0 if all(r.held for r in runs) else 1
 

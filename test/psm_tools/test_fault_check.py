@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import json
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
+from handover_node import interfaces as topics
+
 from handover_node.robot import Q_HOME
-from psm_tools.fault_check import check_limits, check_object, PERIOD
-from psm_tools.fault_suite import _state_of, FAULTS, main, MOMENTS
+from psm_tools.fault_check import _segments, check_limits, check_object, PERIOD
+from psm_tools.fault_suite import _starts, _state_of, FAULTS, main, MOMENTS
 
 
 def _smooth(n: int = 500) -> np.ndarray:
@@ -48,6 +53,28 @@ def test_limits_are_checked_per_controller_process():
     assert PERIOD == pytest.approx(0.004)
 
 
+def _desired(t: float, q: np.ndarray):
+    """Return a recorded /handover_controller/desired_joint_states entry (topic, t, message)."""
+    sec, frac = divmod(t, 1.0)
+    stamp = SimpleNamespace(sec=int(sec), nanosec=int(round(frac * 1e9)))
+    msg = SimpleNamespace(header=SimpleNamespace(stamp=stamp), position=list(q) + [0.04])
+    return topics.DESIRED_JOINT_STATES, int(t * 1e9), msg
+
+
+@pytest.mark.parametrize('continued', [0, 3])
+def test_a_restarted_simulators_clock_starts_a_stream(continued):
+    """Stamps going back start a new stream; old-stream commands on the new clock fail it."""
+    q = _smooth()
+    old = [_desired(4.0 + k * PERIOD, row) for k, row in enumerate(q[:300])]
+    # the new clock: ``continued`` commands still continue the old stream, then the arm's home
+    new = [q[300 + k] for k in range(continued)] + [q[0]] * 100
+    msgs = old + [_desired(k * PERIOD, row) for k, row in enumerate(new)]
+    _, starts, segments, gripper = _segments(msgs, [])
+    assert starts == [0, 300]
+    held, detail = check_limits(segments, gripper)
+    assert held == (continued == 0), detail
+
+
 def test_the_object_invariant():
     """A drop fails; a handover or keeping the object holds."""
     assert check_object(['reset', 'grasped', 'handed_over:left']) == (True, 'handed to left')
@@ -61,8 +88,39 @@ def test_state_names_and_the_catalogue():
         == 'holding->offer_left'
     assert _state_of('state offer_left activation=0.990') == 'offer_left'
     assert set(MOMENTS) == {'before_grasp', 'mid_reach', 'at_offer', 'release'}
+    # the offer starts near the end of the reach, or at offer_left if that message is missed
+    reach = 'transition holding->offer_left activation=0.5 phase={:.3f}'
+    assert not _starts('at_offer', reach.format(0.85)) and _starts('at_offer', reach.format(0.9))
+    assert _starts('at_offer', 'state offer_left activation=0.502')
+    assert _starts('mid_reach', reach.format(0.077))
+    assert not _starts('release', 'state offer_left activation=0.502')
     for node in ('psm_node', 'handover_controller', 'human_sim', 'sim_bridge'):
         assert f'kill:{node}' in FAULTS
+
+
+def _pass(out, runs, baseline):
+    """Write a pass's faults.json (runs as FaultRun fields) into out."""
+    out.mkdir()
+    (out / 'faults.json').write_text(json.dumps({'baseline_handover_s': baseline, 'runs': runs}))
+
+
+def test_join_makes_one_table_of_two_passes(tmp_path):
+    """Each pass's delays against its own undisturbed run; one failure fails the command."""
+    run = dict(fault='kill:psm_node', moment='release', t_fault=9.2, outcome='handed over left',
+               t_handover=10.5, path=['home'], invariants={'limits': [True, 'v 0.90']})
+    failed = dict(run, fault='fuzz', moment='mid_reach',
+                  invariants={'object': [False, 'dropped']})
+    _pass(tmp_path / 'a', [run], 10.0)
+    _pass(tmp_path / 'b', [failed], 9.0)
+    doc = tmp_path / 'faults.md'
+    doc.write_text('x\n<!-- generated: faults -->\nold\n<!-- /generated -->\n')
+    code = main(['--join', str(tmp_path / 'a'), str(tmp_path / 'b'), '--docs', str(doc)])
+    assert code == 1
+    text = doc.read_text()
+    assert text.count('| fault | moment |') == 1 and 'old' not in text
+    row = '| `kill:psm_node` | release | 9.20 | all held | handed over left; home | +0.50 |'
+    assert row in text
+    assert '| `fuzz` | mid_reach | 9.20 | **object: dropped** |' in text and '+1.50 |' in text
 
 
 def test_an_unknown_fault_is_one_line(capsys):
