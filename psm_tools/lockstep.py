@@ -18,11 +18,11 @@ import numpy as np
 
 from handover_node.decision.cues import CUE_NAMES
 from psm_tools.analysis import RunLog, cue_changes, divergence_latency, summarize
-from sim_bridge.person import person_poses, person_state
+from sim_bridge.person import person_state, PersonState
 from sim_bridge.scenario import Scenario
 from sim_bridge.system import HandoverSystem, SystemConfig
 
-__all__ = ['LockstepResult', 'cut_before', 'intent', 'run_scenario']
+__all__ = ['LockstepResult', 'cut_before', 'intent', 'intent_of', 'run_scenario']
 
 
 @dataclasses.dataclass
@@ -40,6 +40,8 @@ class LockstepResult:
     final_holder: str
     wall_time_s: float
     dt: float
+    #: the person stage after the run (a reactive person keeps its decisions)
+    person: object = None
 
     @property
     def real_time_factor(self) -> float:
@@ -54,7 +56,12 @@ def intent(scenario: Scenario, t: float, max_distance: float = 1.6,
     `ready` is 1 when the torso is within `max_distance` of the robot base and faces it within
     `max_angle`, else 0. This is the ground truth that reaction times are measured from.
     """
-    s = person_state(scenario, t)
+    return intent_of(person_state(scenario, t), max_distance, max_angle)
+
+
+def intent_of(s: PersonState, max_distance: float = 1.6,
+              max_angle: float = math.radians(60.0)) -> tuple[float, float, float]:
+    """Return what a person in state `s` means: (left extension, right extension, ready)."""
     to_robot = math.atan2(-s.y, -s.x)
     off = abs((s.yaw - to_robot + math.pi) % (2 * math.pi) - math.pi)
     ready = float(math.hypot(s.x, s.y) <= max_distance and off <= max_angle)
@@ -91,13 +98,15 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         Also run the scenario cut just before the first change of mind (the second cue change)
         and add, to that reaction, ``latency_vs_counterfactual_s``: when the end effector's
         motion turned the new way relative to the run without the change
-        (:func:`~psm_tools.analysis.divergence_latency`).
+        (:func:`~psm_tools.analysis.divergence_latency`). Scripted persons only: a reactive
+        person's timeline has no change of mind to cut.
 
     """
     wall0 = time.perf_counter()
     base = config or SystemConfig()
     cfg = dataclasses.replace(base, psm_node={**base.psm_node, 'behaviour': behaviour})
     system = HandoverSystem(scenario, cfg)
+    person = system.person
     kin = system.motion.kin
     dt = system.sim.config.control_period
     n_ticks = int(round(scenario.duration / dt))
@@ -112,7 +121,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         if out is None or cmd is None or cmd.output is None:
             continue  # the stages tick every period from the first one on
         t = step.t
-        _, _, left, right = person_poses(scenario, t)
+        _, _, left, right = person.true_poses(t)
         rec['t'].append(t)
         rec['q'].append(cmd.output.q_cmd)
         rec['qm'].append(step.q_measured)
@@ -124,7 +133,7 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         rec['sact'].append(out.state_activations)
         rec['cues'].append(out.cues)
         rec['grip'].append(cmd.output.gripper)
-        rec['intent'].append(intent(scenario, t))
+        rec['intent'].append(intent_of(person.state_at(t)))
         if progress is not None and t >= next_report:
             progress(t, scenario.duration)
             next_report += 1.0
@@ -142,11 +151,12 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
     metrics = summarize(log, dt, final_holder=holder)
     metrics.update(scenario=scenario.name, behaviour=behaviour, duration_s=scenario.duration,
                    expected_outcome=scenario.outcome)
-    if counterfactual and len(log.cue_changes) >= 2:
+    if counterfactual and scenario.model == 'scripted' and len(log.cue_changes) >= 2:
         change = log.cue_changes[1]
         cf = run_scenario(cut_before(scenario, change.t), behaviour, base,
                           counterfactual=False)
         metrics['reactions'][1]['latency_vs_counterfactual_s'] = divergence_latency(
             log, cf.log, change)
     return LockstepResult(scenario.name, behaviour, log, metrics, list(CUE_NAMES), arr['cues'],
-                          arr['grip'], arr['qm'], holder, time.perf_counter() - wall0, dt)
+                          arr['grip'], arr['qm'], holder, time.perf_counter() - wall0, dt,
+                          person)

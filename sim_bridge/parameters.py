@@ -12,6 +12,7 @@ from handover_node.parameters import ParameterSpec, resolve
 from handover_node.robot import BASE_FRAME
 from sim_bridge.bridge_core import BridgeConfig
 from sim_bridge.person import PersonPlayer
+from sim_bridge.reactive_person import person_stage
 from sim_bridge.physics import SimConfig
 from sim_bridge.scenario import load_scenario
 
@@ -127,7 +128,7 @@ def bridge_config(values: Mapping[str, Any]) -> BridgeConfig:
 
 
 def build_person(values: Mapping[str, Any], sim_time: bool = True) -> PersonPlayer:
-    """Return the scripted person of human_sim's parameter values (ConfigError).
+    """Return the person stage of human_sim's parameter values (ConfigError).
 
     On simulated time the timeline starts at ``timeline_start`` of the clock (unless it is
     negative); on wall time, and with a negative ``timeline_start``, at the first sample.
@@ -137,4 +138,4 @@ def build_person(values: Mapping[str, Any], sim_time: bool = True) -> PersonPlay
     seed = None if v['seed'] < 0 else v['seed']
     start = v['timeline_start']
     start_ns = int(round(start * 1e9)) if sim_time and start >= 0.0 else None
-    return PersonPlayer(scenario, seed, rate=v['rate'] or None, start_ns=start_ns)
+    return person_stage(scenario, seed, rate=v['rate'] or None, start_ns=start_ns)

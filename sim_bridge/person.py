@@ -20,8 +20,8 @@ import numpy as np
 from handover_node.quaternions import yaw_to_quat_xyzw
 from sim_bridge.scenario import Scenario
 
-__all__ = ['PersonState', 'person_state', 'person_poses', 'hand_position', 'in_dropout',
-           'perceive', 'PersonPlayer', 'TORSO_HEIGHT']
+__all__ = ['PersonState', 'person_state', 'person_poses', 'poses_of', 'hand_position',
+           'in_dropout', 'perceive', 'add_perception', 'PersonPlayer', 'TORSO_HEIGHT']
 
 TORSO_HEIGHT = 0.45
 HAND_FORWARD_BASE = 0.10
@@ -94,7 +94,11 @@ def person_poses(scenario: Scenario,
     left_pos, right_pos : ndarray, shape (3,)
 
     """
-    s = person_state(scenario, t)
+    return poses_of(person_state(scenario, t))
+
+
+def poses_of(s: PersonState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return the body poses ``(torso, torso_quat_xyzw, left, right)`` of a person state."""
     torso = np.array([s.x, s.y, TORSO_HEIGHT])
     return (torso, yaw_to_quat_xyzw(s.yaw),
             hand_position(s.x, s.y, s.yaw, s.left, 'left'),
@@ -119,9 +123,17 @@ def perceive(scenario: Scenario, t: float, rng: np.random.Generator
         ``(torso_pos, torso_quat_xyzw, left_pos, right_pos)``, or None inside a dropout.
 
     """
+    return add_perception(scenario, t, person_poses(scenario, t), rng)
+
+
+def add_perception(scenario: Scenario, t: float,
+                   poses: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                   rng: np.random.Generator
+                   ) -> Optional[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Return the true ``poses`` at time t as the scenario's tracker sees them (see `perceive`)."""
     if in_dropout(scenario, t):
         return None
-    torso, quat, left, right = person_poses(scenario, t)
+    torso, quat, left, right = poses
     sigma = scenario.perception.noise
     if sigma > 0.0:
         noise = rng.normal(0.0, sigma, size=(3, 3))
@@ -170,9 +182,21 @@ class PersonPlayer:
         if self.start_ns is None or now_ns < self.start_ns:
             if self.start_ns is not None:
                 self.restarts += 1
-                self.rng = np.random.default_rng(self.seed)
+                self.restart()
             self.start_ns = int(now_ns)
         return (now_ns - self.start_ns) * 1e-9
+
+    def restart(self) -> None:
+        """Start the person over at the timeline's start: the noise generator restarts."""
+        self.rng = np.random.default_rng(self.seed)
+
+    def state_at(self, t: float) -> PersonState:
+        """Return the person at timeline time t (s)."""
+        return person_state(self.scenario, t)
+
+    def true_poses(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return the true body poses at timeline time t (s), as :func:`person_poses`."""
+        return poses_of(self.state_at(t))
 
     def finished(self, now_ns: int) -> bool:
         """Return True once the timeline time has passed the scenario duration."""
@@ -183,4 +207,4 @@ class PersonPlayer:
                ) -> tuple[float, Optional[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]]:
         """Return ``(t, poses)``: timeline time and `perceive` at that time (None if silent)."""
         t = self.timeline_time(now_ns)
-        return t, perceive(self.scenario, t, self.rng)
+        return t, add_perception(self.scenario, t, self.true_poses(t), self.rng)

@@ -4,6 +4,11 @@ A scenario (schema in ``docs/interfaces.md``) describes a person standing in fro
 the torso position and heading and the extension of each hand over time, as keyframes
 interpolated linearly, plus how a skeleton tracker would perceive it (rate, Gaussian position
 noise, silent dropout intervals). The person it describes is :mod:`sim_bridge.person`.
+
+``person.model`` picks who moves the hands: ``scripted`` (the timeline's extensions) or
+``reactive`` (:mod:`sim_bridge.reactive_person`, a person who watches the robot and decides,
+with the ``person.profile`` of :mod:`sim_bridge.profile`; the timeline then moves only the
+torso).
 """
 
 from __future__ import annotations
@@ -18,13 +23,16 @@ import numpy as np
 import yaml
 
 from sim_bridge.errors import ScenarioError
+from sim_bridge.profile import PersonProfile, profile_from_dict
 
-__all__ = ['OUTCOMES', 'PersonStart', 'Keyframe', 'Perception', 'Scenario', 'load_scenario',
-           'scenario_from_dict']
+__all__ = ['OUTCOMES', 'PERSON_MODELS', 'PersonStart', 'Keyframe', 'Perception', 'Scenario',
+           'load_scenario', 'scenario_from_dict']
 
 OUTCOMES = ('left', 'right', 'none', 'dropped')
 _KEYFRAME_KEYS = ('t', 'left', 'right', 'x', 'y', 'yaw')
 _VALUE_KEYS = ('left', 'right', 'x', 'y', 'yaw')
+#: Who moves the hands: the timeline (``scripted``) or the person itself (``reactive``).
+PERSON_MODELS = ('scripted', 'reactive')
 
 
 def _number(field: str, value: Any) -> float:
@@ -177,6 +185,10 @@ class Scenario:
         Rate, noise, dropouts.
     expect : Mapping
         Expected results for tests (``outcome``: one of ``OUTCOMES``; further keys free).
+    model : str
+        One of :data:`PERSON_MODELS`; a ``reactive`` timeline sets no hand extensions.
+    profile : PersonProfile
+        The reactive person's profile (unused by the scripted person).
 
     """
 
@@ -188,6 +200,8 @@ class Scenario:
     perception: Perception = dataclasses.field(default_factory=Perception)
     expect: Mapping[str, Any] = dataclasses.field(
         default_factory=lambda: types.MappingProxyType({}))
+    model: str = 'scripted'
+    profile: PersonProfile = dataclasses.field(default_factory=PersonProfile)
 
     def __post_init__(self) -> None:
         """Validate the fields and precompute the resolved keyframe table."""
@@ -213,6 +227,17 @@ class Scenario:
             if frame.t > duration:
                 raise ScenarioError(f'timeline[{k}].t: must be <= duration {duration}, '
                                     f'got {frame.t}')
+        if self.model not in PERSON_MODELS:
+            raise ScenarioError(f'person.model: expected one of {list(PERSON_MODELS)}, '
+                                f'got {self.model!r}')
+        if not isinstance(self.profile, PersonProfile):
+            raise ScenarioError(f'person.profile: expected a PersonProfile, got {self.profile!r}')
+        if self.model == 'reactive':
+            for k, frame in enumerate(frames):
+                for hand in ('left', 'right'):
+                    if getattr(frame, hand) is not None:
+                        raise ScenarioError(f'timeline[{k}].{hand}: the reactive person moves '
+                                            f'its own hands (person.model: reactive)')
         object.__setattr__(self, 'timeline', frames)
         expect = dict(_mapping('expect', self.expect))
         if 'outcome' in expect and expect['outcome'] not in OUTCOMES:
@@ -273,7 +298,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if required not in data:
             raise ScenarioError(f'{required}: missing required key')
     person = _mapping('person', data.get('person', {}) or {})
-    _no_unknown('person', person, ('start',))
+    _no_unknown('person', person, ('start', 'model', 'profile'))
     start_d = _mapping('person.start', person.get('start', {}) or {})
     _no_unknown('person.start', start_d, ('x', 'y', 'yaw'))
     timeline_d = data.get('timeline', []) or []
@@ -294,7 +319,9 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     return Scenario(
         name=data['name'], duration=data['duration'], seed=data.get('seed', 0),
         start=PersonStart(**start_d), timeline=tuple(frames),
-        perception=Perception(**perception_d), expect=expect_d)
+        perception=Perception(**perception_d), expect=expect_d,
+        model=person.get('model', 'scripted'),
+        profile=profile_from_dict(person.get('profile', {}) or {}))
 
 
 def load_scenario(path: str | pathlib.Path) -> Scenario:

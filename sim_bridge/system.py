@@ -21,7 +21,10 @@ nodes do over DDS on ``/clock``, and makes the same calls on the same stage obje
    ``wait_for_psm``) and the joint states of ``t``;
 3. what the stages published at ``t`` reaches its subscribers after their ticks at ``t``: the
    poses reach the PSM, the controller and the simulated person; the TCP pose and the release
-   interlock's state reach the PSM; the commands reach the simulator before it steps again.
+   interlock's state reach the PSM; the TCP pose and the PSM's dominant state (on a change, as
+   ``/psm/state``) reach a person who watches the robot
+   (:class:`~sim_bridge.reactive_person.ReactivePerson`); the commands reach the simulator
+   before it steps again.
 
 The messages the nodes exchange carry nothing the calls here do not: every decision (ages,
 staleness, phase velocities, the interlock's edge, the TCP rate, the start of the physics) is
@@ -46,7 +49,7 @@ from handover_node.robot import BASE_FRAME
 from handover_node.schedule import TickGrid
 from sim_bridge.bridge_core import BridgeCore
 from sim_bridge.parameters import bridge_config
-from sim_bridge.person import PersonPlayer
+from sim_bridge.reactive_person import person_stage
 from sim_bridge.scenario import Scenario
 
 __all__ = ['SystemConfig', 'StepRecord', 'HandoverSystem']
@@ -126,7 +129,8 @@ class HandoverSystem:
         What the tracker publishes: an object with ``period`` (s) and ``sample(now_ns)`` that
         returns ``(t, (torso, quat_xyzw, left, right) or None)`` as
         :meth:`~sim_bridge.person.PersonPlayer.sample` does (a body tracker's stream of the same
-        person, say); the scenario's :class:`~sim_bridge.person.PersonPlayer` if None.
+        person, say); the scenario's person stage if None
+        (:func:`~sim_bridge.reactive_person.person_stage`).
 
     """
 
@@ -139,7 +143,10 @@ class HandoverSystem:
         self.sim = BridgeCore(bridge_config({**config.sim_bridge, 'seed': scenario.seed,
                                              'start_when_connected': True}))
         # timeline = simulated time
-        self.person = person if person is not None else PersonPlayer(scenario, start_ns=0)
+        self.person = person if person is not None else person_stage(scenario, start_ns=0)
+        #: a person who watches the robot is handed the TCP pose and the PSM's state
+        self._watcher = self.person if getattr(self.person, 'watches_robot', False) else None
+        self._dominant: Optional[str] = None
         self.decision = build_decision(config.psm_node)
         self.motion = controller_stage or build_motion(config.handover_controller)
         self.motion.set_graph(self.decision.states, self.decision.transitions, 0.0)
@@ -176,6 +183,9 @@ class HandoverSystem:
             self.motion.on_psm(out.state_activations, out.edge_activations, out.edge_phases,
                                out.edge_phase_velocities, t)
             self.motion.on_cues(dict(zip(CUE_NAMES, out.cues.tolist())), t)
+            if self._watcher is not None and out.dominant[1] != self._dominant:
+                self._dominant = out.dominant[1]  # psm_node publishes /psm/state on a change
+                self._watcher.see_state(self._dominant, t_ns)
         command = None
         if self._grids['controller'].due(t_ns):
             command = self.motion.tick(t)
@@ -196,6 +206,8 @@ class HandoverSystem:
         if command.tcp is not None:
             pos, rot = command.tcp
             self.decision.receive_tcp(pos, t, BASE_FRAME, rot_to_quat_xyzw(rot), t)
+            if self._watcher is not None:
+                self._watcher.see_tcp(pos, _ns(t))
         if command.release_refused is not None:
             self.decision.receive_release_refused(command.release_refused, t)
         if command.output is not None:

@@ -10,8 +10,11 @@ from handover_node.config_files import resolve_scenario
 from psm_tools.lockstep import run_scenario
 from sim_bridge.scenario import load_scenario
 from sim_bridge.system import SystemConfig
+from conftest import REPO
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
+
+REACTIVE = REPO / 'config' / 'scenarios' / 'reactive'
 
 
 def _handed_over(name: str, psm_node: dict = None) -> tuple:
@@ -31,3 +34,15 @@ def test_symmetric_hands_go_to_the_preferred_hand_as_fast_as_one(preference, sid
     single, t_single = _handed_over(f'{side}_hand')
     assert hand == side and single == side
     assert t_both - t_single <= 0.3, (t_both, t_single)
+
+
+def test_a_reactive_leader_gets_the_object_in_its_hand():
+    """A reactive leader shows its left hand once it sees the object held; the PSM takes it."""
+    scenario = dataclasses.replace(load_scenario(REACTIVE / 'leader.yaml'), duration=8.0)
+    result = run_scenario(scenario, 'psm', counterfactual=False)
+    (decision,) = result.person.decisions
+    assert (decision.hand, decision.reason) == ('left', 'lead')
+    holding = result.log.state_act[:, result.log.state_names.index('holding')]
+    seen_holding = result.log.t[holding > holding.max() / 2][0]  # the robot has the object
+    assert seen_holding < decision.t < seen_holding + 1.0
+    assert result.metrics['outcome'] == 'left', result.log.events

@@ -1,4 +1,7 @@
-"""The human_sim node over real DDS: rate, poses equal to the model, dropouts, sim time, exit."""
+"""The human_sim node over real DDS: rate, poses equal to the model, dropouts, sim time, exit.
+
+And a reactive person watching the robot over DDS as the model does in process.
+"""
 
 import math
 import time
@@ -6,16 +9,21 @@ import time
 import numpy as np
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
 
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.waiting import wait_for
 from sim_bridge.scenario import load_scenario
 from sim_bridge.person import person_poses
+from sim_bridge.reactive_person import ReactivePerson
 from handover_node.config_files import resolve_scenario
-from handover_node.interfaces import HUMAN_TOPICS
-from handover_node.ros.qos import SENSOR_QOS
+from handover_node.interfaces import DIAGNOSTICS, HUMAN_TOPICS, STATE, TCP_POSE
+from handover_node.ros.messages import ns_to_stamp, pose_stamped_msg
+from handover_node.ros.qos import RELIABLE_QOS, SENSOR_QOS
+from conftest import REPO
 from ros_rig import Rig
 
 pytestmark = [pytest.mark.ros, pytest.mark.integration]
@@ -158,3 +166,60 @@ def test_bad_scenario_fails_with_message(tmp_path):
     assert lines[-1].startswith('human_sim: configuration error: '), proc.output
     assert 'timeline[1].t: times must increase, got 0.5 after 1.0' in lines[-1]
     assert 'Traceback' not in proc.output
+
+
+def test_a_reactive_person_watches_the_robot_over_dds(listener):
+    """human_sim's reactive person reads /psm/state and /robot/tcp_pose as the model does.
+
+    On sim time the robot is shown holding the object at 1 s and its TCP heading to the
+    person's right hand from 1.5 s; the follower offers that hand, at the time the same
+    person decides in process; a TCP pose in another frame is counted as rejected.
+    """
+    path = REPO / 'config' / 'scenarios' / 'reactive' / 'follower.yaml'
+    listener.record(DiagnosticArray, DIAGNOSTICS, RELIABLE_QOS)
+    clock_pub = listener.node.create_publisher(Clock, '/clock', 10)
+    state_pub = listener.publisher(String, STATE, RELIABLE_QOS)
+    tcp_pub = listener.publisher(PoseStamped, TCP_POSE, RELIABLE_QOS)
+    model = ReactivePerson(load_scenario(path), start_ns=0)
+    start, goal = np.array([0.45, 0.0, 0.35]), model.goals(0.0)['right']
+    proc = NodeProcess(python_module_cmd('sim_bridge.human_sim_node', '--ros-args', '-p',
+                                         f'scenario:={path}', '-p', 'use_sim_time:=true'),
+                       name='human_sim')
+    try:
+        assert proc.wait_for_output('human_sim ready', timeout=20.0), proc.output
+        listener.spin(1.0)
+        sim_ns, step = 0, 5_000_000
+        while sim_ns <= 4 * 10**9:
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(sim_ns, 10**9)
+            clock_pub.publish(msg)
+            s = min(max((sim_ns * 1e-9 - 1.5) / 1.5, 0.0), 1.0)
+            tcp = start + s * (goal - start)
+            tcp_pub.publish(pose_stamped_msg(tcp, (0.0, 0.0, 0.0, 1.0), ns_to_stamp(sim_ns)))
+            model.see_tcp(tcp, sim_ns)
+            if sim_ns >= 10**9 and sim_ns % 100_000_000 == 0:
+                state_pub.publish(String(data='state holding activation=1.000'))
+                model.see_state('holding', sim_ns)
+            if sim_ns % 33_333_333 < step:
+                model.sample(sim_ns)
+            if sim_ns == 2 * 10**9:
+                tcp_pub.publish(pose_stamped_msg(tcp, (0.0, 0.0, 0.0, 1.0),
+                                                 ns_to_stamp(sim_ns), 'elsewhere'))
+            listener.spin(0.004)
+            sim_ns += step
+        listener.spin(1.5)
+    finally:
+        rc = proc.stop()
+    assert rc == 0, proc.output
+    (decision,) = model.decisions
+    assert decision.hand == 'right' and decision.reason == 'follow'
+    values = {kv.key: kv.value for kv in listener.msgs[DIAGNOSTICS][-1].status[0].values}
+    assert values['tcp.rejected.frame'] == '1', values
+    (seen,) = values['decisions'].split()
+    t, hand, reason = seen.split(':')
+    assert (hand, reason) == ('right', 'follow')
+    assert float(t) == pytest.approx(decision.t, abs=0.1)
+    right = listener.msgs['/human/right_hand']
+    assert _xyz(right[-1])[0] < _xyz(right[0])[0] - 0.2  # the right hand came out
+    left = listener.msgs['/human/left_hand']
+    np.testing.assert_allclose(_xyz(left[-1]), _xyz(left[0]), atol=1e-9)
