@@ -44,15 +44,25 @@ mapping:
     g_both: 8.0         # both hands out: choose swiftly
     preference: 1.0     # the robot's preferred hand: 1 the person's right, -1 the left, 0 none
     b_tie: 0.1          # both hands out: extra bias towards the preferred hand (breaks the tie)
+    # Ready, no hand out: the robot leads towards its preferred hand. decisiveness 0 (hesitant):
+    # it creeps there on b_lead and halts (g_hesitant), an ambiguous start that invites the
+    # person to show a hand and follows it; 1 (decisive): a committed reach (bias b_reach,
+    # greediness g_decisive) to the preferred offer, where it waits for the person's hand.
+    decisiveness: 0.0
+    b_lead: 0.004
   bias:
     home->at_object: b_start
     at_object->holding: b_grasp
     holding->offer_left: >-
       readiness * (b_hesitant + b_reach * extension_left
-                   + b_tie * max(-preference, 0) * extension_left * extension_right)
+                   + b_tie * max(-preference, 0) * extension_left * extension_right
+                   + max(-preference, 0) * (1 - extension_left) * (1 - extension_right)
+                     * (b_lead + decisiveness * (b_reach - b_lead)))
     holding->offer_right: >-
       readiness * (b_hesitant + b_reach * extension_right
-                   + b_tie * max(preference, 0) * extension_left * extension_right)
+                   + b_tie * max(preference, 0) * extension_left * extension_right
+                   + max(preference, 0) * (1 - extension_left) * (1 - extension_right)
+                     * (b_lead + decisiveness * (b_reach - b_lead)))
     offer_left->home: b_release * contact_left
     offer_right->home: b_release * contact_right
     offer_left->holding: >-
@@ -75,13 +85,15 @@ mapping:
     home: max(contact_left, contact_right)
     offer_left: >-
       (1 - readiness) * (g_glance + (g_abort - g_glance) * max(disengaged, 1 - proximity))
-      + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
+      + readiness * ((g_hesitant + decisiveness * max(-preference, 0) * g_decisive)
+                     * (1 - extension_left) * (1 - extension_right)
                      + g_decisive * extension_left * (1 - extension_right)
                      + g_wrong * (1 - extension_left) * extension_right
                      + g_both * extension_left * extension_right)
     offer_right: >-
       (1 - readiness) * (g_glance + (g_abort - g_glance) * max(disengaged, 1 - proximity))
-      + readiness * (g_hesitant * (1 - extension_left) * (1 - extension_right)
+      + readiness * ((g_hesitant + decisiveness * max(preference, 0) * g_decisive)
+                     * (1 - extension_left) * (1 - extension_right)
                      + g_decisive * extension_right * (1 - extension_left)
                      + g_wrong * (1 - extension_right) * extension_left
                      + g_both * extension_left * extension_right)
@@ -116,3 +128,8 @@ handover:
   # 0 below, like a state machine's guards ("left hand out"). 0: it sees the graded cues and
   # commits at the first trace of a drive (its hair-trigger variant).
   fsm_cue_threshold: 0.5
+  # The baseline with a default transition (behaviour fsm_timeout): ready, holding and no hand
+  # out for this long (s), it commits to the preferred hand (mapping gains.preference) as a
+  # decisive reach, irreversibly: it completes the offer, and the other hand then makes it
+  # retract to holding and offer again.
+  fsm_commit_timeout: 2.0

@@ -3,7 +3,10 @@
 # diagnostics_period, executor, resume_timeout) are read-only; cues.* and gains.* can be
 # changed at run time
 # (ros2 param set /psm_node cues.stale_timeout 0.8). gains.* default to the values in
-# handover.yaml (mapping.gains) and override them when set here.
+# handover.yaml (mapping.gains) and override them when set here. Among them, the robot's lead:
+# gains.preference (1 the person's right, -1 the left, 0 none) and gains.decisiveness (0
+# hesitant: creeps towards the preferred hand and follows the person's; 1 decisive: a committed
+# reach to the preferred hand), e.g. ros2 param set /psm_node gains.decisiveness 1.0.
 psm_node:
   ros__parameters:
     rate: 250.0                 # Hz, tick + publish rate (>= 250 recommended)

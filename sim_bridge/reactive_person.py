@@ -15,9 +15,10 @@ the PSM's dominant state, each after its ``reaction_time``, and decides with its
    it offers its own.
 3. With a hand out, it changes to the other hand if the robot visibly heads there
    (``yield_belief``), at most twice, and with probability ``change_of_mind`` once of its own
-   accord; each change starts the observer anew. Once the gripper comes within
-   ``meet_distance`` of the offered hand, the hand moves to meet it (under the object it
-   holds). It stops deciding once it sees the robot release (an ``offer_* -> home``).
+   accord; each change starts the observer anew. Once the gripper has stopped within
+   ``meet_distance`` of the offered hand (it is presented), the hand moves to meet it (under
+   the object it holds), at the speed of a reach. It stops deciding once it sees the robot
+   release (an ``offer_* -> home``).
 
 Hands move with minimum-jerk profiles of ``motion_time`` from where they are. The decisions,
 with their times, are kept in :attr:`ReactivePerson.decisions`. The person is deterministic for
@@ -44,6 +45,8 @@ HANDS = ('left', 'right')
 PALM_BELOW_GRIPPER = 0.05
 #: at most this many changes of hand to follow the robot
 _MAX_YIELDS = 2
+#: m/s: a gripper slower than this is presented, still, and the hand may move to meet it
+_STILL = 0.05
 #: s: a change of mind comes this long after the hand is out (uniform in the interval)
 _CHANGE_DELAY = (0.5, 2.0)
 
@@ -121,6 +124,9 @@ class ReactivePerson(PersonPlayer):
         self._seen: Deque[Tuple[float, str, object]] = collections.deque()
         self.observer = GoalObserver(HANDS, p.rationality)
         self.tcp: Optional[np.ndarray] = None
+        self._tcp_t = 0.0
+        #: m/s: the speed of the gripper as last seen
+        self.tcp_speed = 0.0
         #: timeline time (s) it saw the robot hold the object, or None
         self.ready_at: Optional[float] = None
         self.choice: Optional[str] = None
@@ -181,9 +187,12 @@ class ReactivePerson(PersonPlayer):
         cutoff = t - self.profile.reaction_time
         seen = self._seen
         while seen and seen[0][0] <= cutoff:
-            _, kind, value = seen.popleft()
+            stamp, kind, value = seen.popleft()
             if kind == 'tcp':
-                self.tcp = value
+                if self.tcp is not None and stamp > self._tcp_t:
+                    moved = float(np.linalg.norm(value - self.tcp))
+                    self.tcp_speed = moved / (stamp - self._tcp_t)
+                self.tcp, self._tcp_t = value, stamp
                 self.observer.see(value)
             elif releases(value):
                 self.released = True
@@ -241,8 +250,8 @@ class ReactivePerson(PersonPlayer):
         nominal = poses_of(self.state_at(t))[2 if hand == 'left' else 3]
         palm = self.tcp - np.array([0.0, 0.0, PALM_BELOW_GRIPPER])
         wanted = palm - nominal
-        if float(np.linalg.norm(wanted)) > p.meet_distance:
-            wanted = np.zeros(3)  # the gripper is not near: hold the hand out where it is
+        if float(np.linalg.norm(wanted)) > p.meet_distance or self.tcp_speed > _STILL:
+            wanted = np.zeros(3)  # the gripper is not near or still moving: hold the hand out
         step = wanted - self._meet[hand]
         most = p.reach * 0.4 / p.motion_time * (t - self._last_t)  # the speed of a reach
         size = float(np.linalg.norm(step))

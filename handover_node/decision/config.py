@@ -37,6 +37,7 @@ class HandoverConfig:
     count_phase: float = 0.5
     done_greediness: float = -1.0
     fsm_cue_threshold: float = 0.5
+    fsm_commit_timeout: float = 2.0
     release_latch_phase: float = 0.05
     release_greediness: float = 1.0
     release_block_time: float = 0.1
@@ -56,6 +57,7 @@ class HandoverConfig:
                 ('count_phase', lambda v: 0.0 < v < 1.0, 'a number in (0, 1)'),
                 ('done_greediness', math.isfinite, 'a finite number'),
                 ('fsm_cue_threshold', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
+                ('fsm_commit_timeout', lambda v: 0.0 < v <= 60.0, 'a number in (0, 60] s'),
                 ('release_latch_phase', lambda v: 0.0 <= v < 1.0, 'a number in [0, 1)'),
                 ('release_greediness', math.isfinite, 'a finite number'),
                 ('release_block_time', lambda v: 0.0 <= v <= 10.0, 'a number in [0, 10] s'),
@@ -87,7 +89,8 @@ class HandoverConfig:
         if not isinstance(book, Mapping):
             raise ConfigError('handover: expected a mapping')
         allowed = {'max_handovers', 'home', 'release_states', 'start_transitions', 'count_phase',
-                   'done_greediness', 'fsm_cue_threshold', 'release_latch_phase',
+                   'done_greediness', 'fsm_cue_threshold', 'fsm_commit_timeout',
+                   'release_latch_phase',
                    'release_greediness', 'release_block_time', 'blocked_greediness'}
         for key in book:
             if key not in allowed:

@@ -31,7 +31,12 @@ from handover_node.errors import ConfigError, MappingError
 
 __all__ = ['PSMOutputs', 'HandoverPSM', 'BEHAVIOURS', 'STAMP_SOURCES']
 
-BEHAVIOURS = {'psm': 'continuous', 'fsm': 'hybrid'}
+#: behaviour -> the core's mode: the continuous PSM, and the discrete baseline that waits for a
+#: definite cue (``fsm``) or also commits to the preferred hand after a timeout
+#: (``fsm_timeout``, a state machine's default transition)
+#: the gains with which ``fsm_timeout`` maps the cues once it commits
+_COMMIT = {'decisiveness': 1.0}
+BEHAVIOURS = {'psm': 'continuous', 'fsm': 'hybrid', 'fsm_timeout': 'hybrid'}
 #: What a pose's time is for staleness: when it arrived, or its header stamp.
 STAMP_SOURCES = ('arrival', 'header')
 
@@ -111,7 +116,10 @@ class HandoverPSM:
         Cue thresholds (defaults of :class:`CueConfig`).
     behaviour : str
         ``'psm'`` (continuous phase-state machine) or ``'fsm'`` (the core's hybrid mode: instant,
-        irreversible switching; the discrete baseline).
+        irreversible switching; the discrete baseline), or ``'fsm_timeout'``: the baseline that,
+        once the person has been ready with no hand out for ``fsm_commit_timeout`` while it
+        holds the object, commits to the preferred hand (it maps the cues with the gain
+        ``decisiveness`` at 1).
     max_dt : float
         Longer ticks (s) are clipped to this (a paused clock must not jump the dynamics).
     stamp_source : str
@@ -140,7 +148,8 @@ class HandoverPSM:
         self.stamp_source = stamp_source
         self.config = config
         self.behaviour = behaviour
-        self._guard_threshold = float(config.fsm_cue_threshold) if behaviour == 'fsm' else 0.0
+        discrete = BEHAVIOURS[behaviour] == 'hybrid'
+        self._guard_threshold = float(config.fsm_cue_threshold) if discrete else 0.0
         self.max_dt = float(max_dt)
         self.exact_phase_velocity = bool(exact_phase_velocity)
         self._prev_phi: Optional[np.ndarray] = None
@@ -195,6 +204,7 @@ class HandoverPSM:
         self._release_contact = {s: 'contact_' + s.rsplit('_', 1)[-1]
                                  for s in config.release_states}
         self.blocked_releases = 0
+        self._holding = self.holding_state
         self._start_task(0)
         self.now: Optional[float] = None
         #: received messages not applied yet: (arrival, method, arguments)
@@ -277,6 +287,10 @@ class HandoverPSM:
         self.release_blocked = False
         self.handovers = handovers
         self.last_handover: Optional[str] = None
+        #: the last tick's dominant state or transition, and since when (s) the person has been
+        #: ready with no hand out while the robot holds the object (``fsm_timeout``)
+        self._dominant: Optional[str] = None
+        self._waiting_since: Optional[float] = None
 
     def receive_release_refused(self, refused: bool, arrival: float) -> None:
         """Take the interlock's state as a message that arrived at ``arrival``."""
@@ -348,11 +362,13 @@ class HandoverPSM:
         self._check_blocked(now, cues)
         done = self.handovers >= self.config.max_handovers
         latched, blocked = self.release_latched, self.release_blocked
-        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done, latched, blocked)
+        committed = self._commits(now, seen)
+        key = (tuple(seen.values()), tuple(self.mapping.gains.values()), done, latched, blocked,
+               committed)
         changed = key != self._inputs_key
         if changed:
             self._inputs_key = key
-            bias, greed = self.mapping.evaluate(seen)
+            bias, greed = self.mapping.evaluate(seen, _COMMIT if committed else None)
             if latched:
                 greed[self._home_index] = self.config.release_greediness
             elif blocked:
@@ -362,6 +378,19 @@ class HandoverPSM:
                 greed[self._start_targets] = self.config.done_greediness
             self._inputs_value = (bias, greed)
         return (cues, *self._inputs_value, changed)
+
+    def _commits(self, now: float, seen: Dict[str, float]) -> bool:
+        """Return whether ``fsm_timeout`` commits to the preferred hand now (see the class)."""
+        if self.behaviour != 'fsm_timeout':
+            return False
+        waiting = (self._dominant == self._holding and seen['readiness'] >= 0.5
+                   and seen['extension_left'] < 0.5 and seen['extension_right'] < 0.5)
+        if not waiting:
+            self._waiting_since = None
+            return False
+        if self._waiting_since is None:
+            self._waiting_since = float(now)
+        return now - self._waiting_since >= self.config.fsm_commit_timeout
 
     def tick(self, now: float, dt: Optional[float] = None) -> PSMOutputs:
         """Compute the cues at ``now``, map them to B and g, advance the PSM by ``dt`` (s).
@@ -409,6 +438,7 @@ class HandoverPSM:
         else:
             dominant = ('state', self.states[i], float(st[i]), None)
         self._count(dominant)
+        self._dominant = dominant[1]
         return PSMOutputs._of(
             t=float(psm.t), now=float(now),
             cues=np.array([cues[k] for k in CUE_NAMES]), bias=bias.copy(),

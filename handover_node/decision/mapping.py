@@ -301,9 +301,15 @@ class CueMapping:
             raise MappingError(f'{field}: expected a finite number, got {value!r}')
         self.gains[name] = float(value)
 
-    def evaluate(self, cues: Mapping[str, float]) -> Tuple[np.ndarray, np.ndarray]:
-        """Return ``(bias per edge, shape (n_edges,), greediness per state, shape (n,))``."""
+    def evaluate(self, cues: Mapping[str, float], gains: Optional[Mapping[str, float]] = None
+                 ) -> Tuple[np.ndarray, np.ndarray]:
+        """Return ``(bias per edge, shape (n_edges,), greediness per state, shape (n,))``.
+
+        ``gains`` overrides some of the gains for this evaluation only.
+        """
         env = dict(self.gains)
+        if gains:
+            env.update(gains)
         env.update(cues)
         bias = np.zeros(len(self.edges))
         greed = np.full(len(self.states), self.default_greediness)

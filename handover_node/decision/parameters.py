@@ -18,7 +18,7 @@ from handover_node.errors import ConfigError
 from handover_node.parameters import ParameterSpec, resolve
 from handover_node.robot import BASE_FRAME, TCP_FRAME
 
-__all__ = ['SPECS', 'CUE_RANGES', 'GAIN_RANGE', 'gain_specs', 'cue_config', 'build_decision',
+__all__ = ['SPECS', 'CUE_RANGES', 'GAIN_RANGE', 'GAIN_RANGES', 'gain_specs', 'cue_config', 'build_decision',
            'cue_changes']
 
 #: Run-time changeable cue thresholds: ``cues.<field>`` -> (min, max, unit).
@@ -36,8 +36,16 @@ CUE_RANGES = {
     'disengage_after': (0.0, 60.0, 's'),
     'disengage_fade': (0.001, 60.0, 's'),
 }
-#: Range of every ``gains.<name>`` parameter.
+#: Range of every ``gains.<name>`` parameter but those of :data:`GAIN_RANGES`.
 GAIN_RANGE = (-20.0, 20.0)
+#: Gains with a range of their own: name -> (min, max, what it means).
+GAIN_RANGES = {
+    'preference': (-1.0, 1.0, "the robot's preferred hand: 1 the person's right, -1 the left, "
+                              '0 none'),
+    'decisiveness': (0.0, 1.0, 'the propensity to lead when the person shows no hand: 0 '
+                               'hesitant (creeps towards the preferred hand, follows the '
+                               "person's), 1 decisive (a committed reach to the preferred hand)"),
+}
 
 _CUE_DEFAULTS = CueConfig()
 SPECS: List[ParameterSpec] = [
@@ -73,9 +81,17 @@ SPECS: List[ParameterSpec] = [
 
 def gain_specs(core: HandoverPSM) -> List[ParameterSpec]:
     """Return a ``gains.<name>`` parameter per mapping gain, its default from the handover file."""
-    return [ParameterSpec(f'gains.{name}', float(value), f'Mapping gain {name} (handover.yaml)',
-                          read_only=False, range=GAIN_RANGE)
-            for name, value in core.mapping.gains.items()]
+    return [_gain_spec(name, float(value)) for name, value in core.mapping.gains.items()]
+
+
+def _gain_spec(name: str, value: float) -> ParameterSpec:
+    """Return the ``gains.<name>`` parameter of one gain (its own range, if it has one)."""
+    if name in GAIN_RANGES:
+        lo, hi, meaning = GAIN_RANGES[name]
+        return ParameterSpec(f'gains.{name}', value, f'Mapping gain {name}: {meaning}',
+                             read_only=False, range=(lo, hi))
+    return ParameterSpec(f'gains.{name}', value, f'Mapping gain {name} (handover.yaml)',
+                         read_only=False, range=GAIN_RANGE)
 
 
 def cue_config(values: Mapping[str, Any], base: CueConfig = _CUE_DEFAULTS) -> CueConfig:
@@ -103,8 +119,12 @@ def build_decision(values: Mapping[str, Any]) -> HandoverPSM:
                        stamp_source=v['stamp_source'])
     for name, value in v.items():
         if name.startswith('gains.'):
+            gain = name[len('gains.'):]
             try:
-                core.set_gain(name[len('gains.'):], float(value))
+                core.set_gain(gain, float(value))
+                lo, hi = GAIN_RANGES.get(gain, GAIN_RANGE)[:2]
+                if not lo <= float(value) <= hi:
+                    raise ValueError(f'must be in [{lo:g}, {hi:g}], got {value!r}')
             except (TypeError, ValueError) as exc:
                 raise ConfigError(f'parameter {name}: {exc}') from exc
     return core

@@ -91,13 +91,20 @@ class Run:
 _HOLDING: Dict[str, Run] = {}
 
 
-def holding_run(behaviour: str = 'psm') -> Run:
-    """Return (a copy of) a run that has picked up the object with the person ready."""
-    if behaviour not in _HOLDING:
-        r = Run(behaviour).run(lambda t: person(), 7.0)
+def holding_run(behaviour: str = 'psm', **gains: float) -> Run:
+    """Return (a copy of) a run that has picked up the object with the person ready.
+
+    ``gains`` are set from the start (the robot leans towards its preference while it waits).
+    """
+    key = (behaviour, tuple(sorted(gains.items())))
+    if key not in _HOLDING:
+        r = Run(behaviour)
+        for name, value in gains.items():
+            r.psm.set_gain(name, value)
+        r.run(lambda t: person(), 7.0)
         assert r.dominant() == 'holding', r.out[-1].dominant
-        _HOLDING[behaviour] = r
-    return copy.deepcopy(_HOLDING[behaviour])
+        _HOLDING[key] = r
+    return copy.deepcopy(_HOLDING[key])
 
 
 def mid_reach(phase: float) -> Run:
@@ -168,8 +175,7 @@ def test_a_symmetric_tie_goes_to_the_preferred_hand_swiftly(preference, side):
     """Both hands out in the same instant: the preferred hand, about as fast as one hand out."""
     single = holding_run()
     single.run(lambda t: person(**{side: min(1.0, max(0.0, (t - 7.0) / 0.4))}), 11.0)
-    r = holding_run()
-    r.psm.set_gain('preference', preference)
+    r = holding_run(preference=preference)
     r.run(lambda t: person(left=min(1.0, max(0.0, (t - 7.0) / 0.4)),
                            right=min(1.0, max(0.0, (t - 7.0) / 0.4))), 11.0)
     other = 'left' if side == 'right' else 'right'
@@ -178,15 +184,70 @@ def test_a_symmetric_tie_goes_to_the_preferred_hand_swiftly(preference, side):
 
 
 def test_hesitant_when_ready_without_hands():
-    """Ready, no hand out: both offers biased a little, halting greediness, only a slow creep."""
+    """Ready, no hand out: both offers biased a little, halting greediness, only a slow creep.
+
+    The robot leans towards its preferred hand (the person's right); without a preference
+    neither side is preferred.
+    """
     r = holding_run()
     r.run(lambda t: person(), 15.0)
     k = r.psm.states.index('offer_left')
     assert 0.0 <= r.out[-1].greediness[k] <= 1.0
     assert 0.0 < r.out[-1].bias[r.psm.edge_names.index('holding->offer_left')] < 0.01
     left, right = r.edge('holding->offer_left'), r.edge('holding->offer_right')
-    assert np.allclose(left, right)  # ambiguous: no side preferred
-    assert 0.0 < left[-1] < 0.5 and r.state('holding')[-1] > 0.5
+    assert np.all(right >= left - 1e-12) and right[-1] > left[-1]  # leans to the preference
+    assert 0.0 < left[-1] < right[-1] < 0.5 and r.state('offer_right')[-1] < 0.5
+    r = Run()
+    r.psm.set_gain('preference', 0.0)
+    r.run(lambda t: person(), 15.0)
+    assert np.allclose(r.edge('holding->offer_left'), r.edge('holding->offer_right'))
+
+
+@pytest.mark.parametrize('preference, side', [(1.0, 'right'), (-1.0, 'left')])
+def test_a_decisive_robot_leads_to_its_preferred_hand(preference, side):
+    """Decisiveness 1: ready, no hand out, a committed reach to the preferred offer, kept.
+
+    As fast as a reach to a hand that is out; a hand out on the other side then takes it back
+    and over there.
+    """
+    follow = holding_run().run(lambda t: person(**{side: 1.0}), 11.0)
+    r = holding_run()
+    r.psm.set_gain('preference', preference)
+    r.psm.set_gain('decisiveness', 1.0)
+    r.run(lambda t: person(), 11.0)
+    other = 'left' if side == 'right' else 'right'
+    assert r.state(f'offer_{side}')[-1] > 0.95 and r.state(f'offer_{other}').max() < 0.05
+    assert _offer_time(r, side, 7.0) <= _offer_time(follow, side, 7.0) + 0.3
+    r.run(lambda t: person(**{other: 1.0}), 16.0)
+    assert r.state(f'offer_{other}')[-1] > 0.95
+
+
+def test_the_timeout_baseline_commits_to_the_preferred_hand_irreversibly():
+    """fsm_timeout: ready with no hand out for fsm_commit_timeout, it offers the right hand.
+
+    The plain baseline waits; the timeout one completes its reach to the right, and the left
+    hand then makes it retract to holding and offer again on the left.
+    """
+    timeout = load_handover_config(REPO / 'config' / 'handover.yaml').fsm_commit_timeout
+    runs = {}
+    for behaviour in ('fsm', 'fsm_timeout'):
+        r = Run(behaviour).run(lambda t: person(yaw=0.0), 6.0)  # not ready: holds the object
+        assert r.dominant() == 'holding'
+        runs[behaviour] = r.run(lambda t: person(), 6.0 + timeout + 1.5)
+    assert runs['fsm'].state('holding')[-1] > 0.99
+    r = runs['fsm_timeout']
+    t = r.times()
+    start = t[np.argmax(r.edge('holding->offer_right') > 0.5)]
+    assert 6.0 + timeout - 0.1 <= start <= 6.0 + timeout + 0.6, start
+    r.run(lambda t: person(), 12.0)
+    assert r.state('offer_right')[-1] > 0.99
+    r.run(lambda t: person(left=1.0), 20.0)
+    assert r.edge('offer_right->holding').max() > 0.99  # it completed, then retracted
+    assert r.state('offer_left')[-1] > 0.99
+    with pytest.raises(ConfigError, match='handover.fsm_commit_timeout'):
+        HandoverConfig.from_dict({**yaml.safe_load((REPO / 'config' / 'handover.yaml')
+                                                   .read_text()),
+                                  'handover': {'fsm_commit_timeout': 0.0}})
 
 
 def test_turn_away_mid_reach_aborts_to_holding():
