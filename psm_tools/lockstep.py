@@ -17,6 +17,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from handover_node.decision.cues import CUE_NAMES
+from handover_node.interfaces import EVENT_DROPPED, EVENT_HANDED_OVER
 from psm_tools.analysis import RunLog, cue_changes, divergence_latency, summarize
 from sim_bridge.person import person_state, PersonState
 from sim_bridge.scenario import Scenario
@@ -78,10 +79,16 @@ def cut_before(scenario: Scenario, t: float) -> Scenario:
     return dataclasses.replace(scenario, name=f'{scenario.name}_cut_{t:g}', timeline=frames)
 
 
+def _released(event: str) -> bool:
+    """Return True for the event of the object leaving the gripper (to a hand, or dropped)."""
+    return event.startswith(EVENT_HANDED_OVER) or event == EVENT_DROPPED
+
+
 def run_scenario(scenario: Scenario, behaviour: str = 'psm',
                  config: Optional[SystemConfig] = None,
                  progress: Optional[Callable[[float, float], None]] = None,
-                 counterfactual: bool = True) -> LockstepResult:
+                 counterfactual: bool = True,
+                 stop_after: Optional[float] = None) -> LockstepResult:
     """Run `scenario` with the `behaviour` 'psm' or 'fsm' and return the log and metrics.
 
     Parameters
@@ -100,6 +107,9 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
         motion turned the new way relative to the run without the change
         (:func:`~psm_tools.analysis.divergence_latency`). Scripted persons only: a reactive
         person's timeline has no change of mind to cut.
+    stop_after : float, optional
+        End the run this long (s, simulated) after the object left the gripper (handed over or
+        dropped), before the scenario's end.
 
     """
     wall0 = time.perf_counter()
@@ -114,10 +124,15 @@ def run_scenario(scenario: Scenario, behaviour: str = 'psm',
                            'cues', 'grip', 'intent')}
     events = []
     next_report = 1.0
+    end = math.inf
     for _ in range(n_ticks):
         step = system.step()
         out, cmd = step.psm, step.command
         events.extend(step.events)
+        if step.t > end:
+            break
+        if stop_after is not None and any(_released(name) for _, name in step.events):
+            end = min(end, step.t + stop_after)
         if out is None or cmd is None or cmd.output is None:
             continue  # the stages tick every period from the first one on
         t = step.t
