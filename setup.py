@@ -54,6 +54,7 @@ setup(
             'psm-scene-figure = psm_tools.scene_figure:main',
             'psm-fault-suite = psm_tools.fault_suite:main',
             'psm-learn = psm_tools.learn:main',
+            'psm-handover-negotiate = psm_tools.negotiate:main',
         ],
     },
 )

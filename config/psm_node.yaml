@@ -11,7 +11,7 @@ psm_node:
   ros__parameters:
     rate: 250.0                 # Hz, tick + publish rate (>= 250 recommended)
     handover_file: ''           # '' = the package's config/handover.yaml
-    behaviour: psm              # psm (continuous) | fsm (hybrid baseline)
+    behaviour: psm              # psm (continuous) | fsm (hybrid baseline) | fsm_timeout
     frame_id: panda_link0       # accepted frame of /human/*
     tcp_frame_ids: [panda_link0, panda_hand_tcp]
     stamp_source: arrival       # arrival (node clock on receipt) | header

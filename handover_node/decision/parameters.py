@@ -18,8 +18,8 @@ from handover_node.errors import ConfigError
 from handover_node.parameters import ParameterSpec, resolve
 from handover_node.robot import BASE_FRAME, TCP_FRAME
 
-__all__ = ['SPECS', 'CUE_RANGES', 'GAIN_RANGE', 'GAIN_RANGES', 'gain_specs', 'cue_config', 'build_decision',
-           'cue_changes']
+__all__ = ['SPECS', 'CUE_RANGES', 'GAIN_RANGE', 'GAIN_RANGES', 'gain_specs', 'cue_config',
+           'build_decision', 'cue_changes']
 
 #: Run-time changeable cue thresholds: ``cues.<field>`` -> (min, max, unit).
 CUE_RANGES = {
@@ -51,7 +51,9 @@ _CUE_DEFAULTS = CueConfig()
 SPECS: List[ParameterSpec] = [
     ParameterSpec('rate', 250.0, 'Tick and publish rate (Hz)', range=(1.0, 2000.0)),
     ParameterSpec('handover_file', '', "Graph + mapping YAML ('' = package config/handover.yaml)"),
-    ParameterSpec('behaviour', 'psm', "'psm' (continuous PSM) or 'fsm' (hybrid baseline)",
+    ParameterSpec('behaviour', 'psm', "'psm' (continuous PSM), 'fsm' (hybrid baseline) or "
+                  "'fsm_timeout' (the baseline that commits to the preferred hand after a "
+                  'timeout)',
                   choices=tuple(BEHAVIOURS)),
     ParameterSpec('frame_id', BASE_FRAME, 'Accepted frame of /human/*'),
     ParameterSpec('tcp_frame_ids', (BASE_FRAME, TCP_FRAME),

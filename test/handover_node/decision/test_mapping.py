@@ -82,8 +82,19 @@ def evaluate(repo_root, **kw):
 def test_starting_mapping_of_architecture_table(repo_root):
     """The project mapping reproduces the architecture.md table."""
     b, g = evaluate(repo_root, readiness=1.0, facing=1.0, proximity=1.0)
-    assert 0 < b['holding->offer_left'] == b['holding->offer_right'] < 0.02
+    # ready, no hand: a creep, leaning to the robot's preferred hand (the person's right)
+    assert 0 < b['holding->offer_left'] < b['holding->offer_right'] < 0.02
     assert 0.0 <= g['offer_left'] == g['offer_right'] <= 1.0  # halting: creeps on the bias
+    states, transitions, spec = config_mapping(repo_root)
+    m = CueMapping(states, transitions, CUE_NAMES, spec)
+    edges = {e: k for k, e in enumerate(m.edges)}
+    for decisiveness, greedy in ((1.0, True), (0.0, False)):
+        bias, greed = m.evaluate(cues(readiness=1.0, facing=1.0, proximity=1.0),
+                                 {'decisiveness': decisiveness})
+        right, left = states.index('offer_right'), states.index('offer_left')
+        assert bool(greed[right] >= 5.0) is greedy and greed[left] == g['offer_left']
+        assert bool(bias[edges['holding->offer_right']] > 0.1) is greedy
+    assert m.gains['decisiveness'] == 0.0  # an override does not change the gain
     b, g = evaluate(repo_root, readiness=1.0, extension_left=1.0)
     assert b['holding->offer_left'] > 10 * b['holding->offer_right']
     assert 5.0 <= g['offer_left'] <= 8.0 and g['offer_right'] <= 0.0
