@@ -46,3 +46,16 @@ def test_a_reactive_leader_gets_the_object_in_its_hand():
     seen_holding = result.log.t[holding > holding.max() / 2][0]  # the robot has the object
     assert seen_holding < decision.t < seen_holding + 1.0
     assert result.metrics['outcome'] == 'left', result.log.events
+
+
+@pytest.mark.parametrize('preference, side', [(1.0, 'right'), (-1.0, 'left')])
+def test_a_reactive_follower_offers_the_hand_a_decisive_robot_heads_to(preference, side):
+    """A follower reads the decisive robot's reach and offers that hand; the PSM hands over."""
+    scenario = dataclasses.replace(load_scenario(REACTIVE / 'follower.yaml'), duration=8.0)
+    config = SystemConfig(psm_node={'gains.decisiveness': 1.0, 'gains.preference': preference})
+    result = run_scenario(scenario, 'psm', config=config, counterfactual=False, stop_after=0.5)
+    (decision,) = result.person.decisions
+    assert (decision.hand, decision.reason) == (side, 'follow')
+    assert decision.t < result.person.ready_at + 1.5  # read from the reach, not from patience
+    assert result.metrics['outcome'] == side, result.log.events
+    assert result.log.t[-1] < 8.0  # stopped soon after the transfer
