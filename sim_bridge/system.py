@@ -20,9 +20,9 @@ nodes do over DDS on ``/clock``, and makes the same calls on the same stage obje
    before ``t``, the controller ticks on the PSM's output of the same ``t`` (it waits for it,
    ``wait_for_psm``) and the joint states of ``t``;
 3. what the stages published at ``t`` reaches its subscribers after their ticks at ``t``: the
-   poses reach the PSM, the controller and the simulated person; the TCP pose and the release
-   interlock's state reach the PSM; the TCP pose and the PSM's dominant state (on a change, as
-   ``/psm/state``) reach a person who watches the robot
+   poses reach the PSM, the controller and the simulated person; the TCP pose, the release
+   interlock's state and the tempo reach the PSM; the TCP pose and the PSM's dominant state (on
+   a change, as ``/psm/state``) reach a person who watches the robot
    (:class:`~sim_bridge.reactive_person.ReactivePerson`); the commands reach the simulator
    before it steps again.
 
@@ -210,6 +210,8 @@ class HandoverSystem:
                 self._watcher.see_tcp(pos, _ns(t))
         if command.release_refused is not None:
             self.decision.receive_release_refused(command.release_refused, t)
+        if command.tempo is not None:
+            self.decision.receive_tempo(command.tempo, t)
         if command.output is not None:
             self.sim.on_arm_command(command.output.q_cmd)
         if command.gripper is not None:
