@@ -117,11 +117,15 @@ def mid_reach(phase: float) -> Run:
 
 
 def test_start_picks_up_the_object_and_waits():
-    """On start: home -> at_object -> holding, then it waits while no hand is out."""
+    """On start: home -> at_object -> holding, then it waits while no hand is out.
+
+    Waiting, it leans towards its preferred hand: holding peaks a little below 0.9 (0.94 without
+    the lean, ``b_lead`` 0).
+    """
     r = Run().run(lambda t: person(), 12.0)
     t = r.times()
     at_obj = t[np.argmax(r.state('at_object') > 0.7)]
-    hold = t[np.argmax(r.state('holding') > 0.9)]
+    hold = t[np.argmax(r.state('holding') > 0.85)]
     assert 0.5 < at_obj < hold < 7.0
     assert r.state('holding')[-1] > 0.5
     assert max(r.state('offer_left').max(), r.state('offer_right').max()) < 0.5
