@@ -20,6 +20,8 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', glob('config/*.yaml')),
         ('share/' + PACKAGE + '/config/scenarios', glob('config/scenarios/*.yaml')),
+        ('share/' + PACKAGE + '/config/scenarios/reactive',
+         glob('config/scenarios/reactive/*.yaml')),
         ('share/' + PACKAGE + '/launch', glob('launch/*.py')),
     ],
     install_requires=['setuptools'],
@@ -52,6 +54,7 @@ setup(
             'psm-scene-figure = psm_tools.scene_figure:main',
             'psm-fault-suite = psm_tools.fault_suite:main',
             'psm-learn = psm_tools.learn:main',
+            'psm-handover-negotiate = psm_tools.negotiate:main',
         ],
     },
 )
