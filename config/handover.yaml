@@ -48,8 +48,10 @@ mapping:
     # it creeps there on b_lead and halts (g_hesitant), an ambiguous start that invites the
     # person to show a hand and follows it; 1 (decisive): a committed reach (bias b_reach,
     # greediness g_decisive) to the preferred offer, where it waits for the person's hand.
+    # b_lead 0 (no lean while nobody shows a hand) is the behaviour the scripted suite measures;
+    # psm-handover-negotiate runs with b_lead 0.004.
     decisiveness: 0.0
-    b_lead: 0.004
+    b_lead: 0.0
   bias:
     home->at_object: b_start
     at_object->holding: b_grasp

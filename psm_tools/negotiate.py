@@ -40,12 +40,15 @@ __all__ = ['BEHAVIOURS', 'ROBOTS', 'draw_person', 'draw_population', 'robot_hand
            'person_hand', 'agreement_time', 'conflicts', 'run_person', 'summary_rows',
            'summary_table', 'main']
 
+#: The lean towards the preferred hand while the person shows none (``gains.b_lead``; 0 in
+#: ``config/handover.yaml``, so that the scripted suite's robot does not lead).
+LEAD = {'gains.b_lead': 0.004}
 #: behaviour -> (psm_node behaviour, psm_node gains)
 ROBOTS = {
-    'psm_decisive': ('psm', {'gains.decisiveness': 1.0}),
-    'psm_hesitant': ('psm', {'gains.decisiveness': 0.0}),
-    'fsm': ('fsm', {}),
-    'fsm_timeout': ('fsm_timeout', {}),
+    'psm_decisive': ('psm', {'gains.decisiveness': 1.0, **LEAD}),
+    'psm_hesitant': ('psm', {'gains.decisiveness': 0.0, **LEAD}),
+    'fsm': ('fsm', dict(LEAD)),
+    'fsm_timeout': ('fsm_timeout', dict(LEAD)),
 }
 BEHAVIOURS = tuple(ROBOTS)
 ROLES = ('leader', 'follower', 'undecided')
