@@ -77,7 +77,7 @@ TARGETS: Tuple[Target, ...] = (
            ('evaluate', '_range')),
     Target('interlock', 'handover_node/decision/handover_psm.py',
            ('test/handover_node/decision/test_handover_psm.py', '-k',
-            'refus or release or contact or stale'),
+            'refus or release or contact or stale or block'),
            ('set_release_refused', 'release_refused', '_check_blocked')),
     Target('controller_interlock', 'handover_node/motion/controller.py',
            ('test/handover_node/motion/test_motion_controller.py', '-k',
@@ -325,6 +325,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not args.report_only:
         copy_tree(tree)
     os.environ['PYTHONPATH'] = str(tree)
+    # the selections need none of the installed pytest plugins: 0.3 s less per mutant
+    os.environ['PYTEST_DISABLE_PLUGIN_AUTOLOAD'] = '1'
     os.environ.setdefault('MUJOCO_GL', 'egl')
     rows = []
     for target in chosen:

@@ -370,11 +370,13 @@ def test_a_stale_contact_never_releases(side):
     assert r.state('offer_' + side)[-1] > 0.99
 
 
-def refused_release(side: str, tcp_after: np.ndarray, refusal: float = math.inf) -> Run:
-    """Return a run whose release of ``side`` began and is refused from then on for 1 s.
+def refused_release(side: str, tcp_after: np.ndarray, refusal: float = math.inf,
+                    after: float = 1.0, counted: bool = False) -> Run:
+    """Return a run whose release of ``side`` began and is refused from then on for ``after`` s.
 
-    The TCP is at that side's hand until the release has latched, then at ``tcp_after``; the
-    controller says the interlock holds the gripper from the latch on, for ``refusal`` s.
+    The TCP is at that side's hand until the release has latched (with ``counted``: until it
+    is counted as a handover), then at ``tcp_after``; the controller says the interlock holds
+    the gripper from then on, for ``refusal`` s.
     """
     r = holding_run()
     r.run(lambda t: person(**{side: 1.0}), 11.0)
@@ -382,16 +384,16 @@ def refused_release(side: str, tcp_after: np.ndarray, refusal: float = math.inf)
     latched_at = []
 
     def tcp(t, psm):
-        """Play the controller: refuse the release from its latch on."""
-        if psm.release_latched and not latched_at:
+        """Play the controller: refuse the release from its latch (or count) on."""
+        if psm.release_latched and not latched_at and (psm.handovers > 0 or not counted):
             latched_at.append(t)
         psm.set_release_refused(bool(latched_at) and t < latched_at[0] + refusal, t)
         return tcp_after if latched_at else hand + [0.0, 0.0, 0.05]
     r.tcp = tcp
     while not latched_at:
-        r.run(lambda t: person(**{side: 1.0}), r.t + 0.1)
+        r.run(lambda t: person(**{side: 1.0}), r.t + 0.02)
         assert r.t < 20.0, 'the release never began'
-    r.run(lambda t: person(**{side: 1.0}), latched_at[0] + 1.0)
+    r.run(lambda t: person(**{side: 1.0}), latched_at[0] + after)
     return r
 
 
@@ -429,6 +431,52 @@ def test_a_refusal_shorter_than_the_block_time_is_not_a_block():
     assert r.psm.config.release_block_time == pytest.approx(0.1)
     assert r.psm.blocked_releases == 0 and not r.psm.release_blocked
     assert r.out[-1].handovers == 1
+
+
+@pytest.mark.parametrize('side', ('left', 'right'))
+def test_a_block_after_the_count_takes_the_handover_back(side):
+    """A release refused after it was counted is blocked and its handover is taken back.
+
+    The hand leaves once the release has passed count_phase (one handover counted) and the
+    interlock keeps the gripper closed: the block sets the count and the last handover back.
+    """
+    r = refused_release(side, np.array([0.3, 0.0, 0.4]), counted=True)
+    assert max(o.handovers for o in r.out) == 1
+    assert r.psm.blocked_releases == 1 and r.psm.release_blocked
+    assert r.out[-1].handovers == 0 and r.out[-1].last_handover is None
+
+
+@pytest.mark.parametrize('side', ('left', 'right'))
+def test_a_block_ends_on_the_tick_the_hand_is_back_at_the_gripper(side):
+    """A blocked release ends its block at the first tick with that hand's contact >= 0.5.
+
+    The hand comes back while the release is being reversed, before the offer has settled:
+    the block ends at once (not when the offer dominates again) and the release starts anew.
+    """
+    hand = hand_position(1.1, 0.0, math.pi, 1.0, side)
+    r = refused_release(side, np.array([0.3, 0.0, 0.4]), after=0.3)
+    assert r.psm.release_blocked and r.state('offer_' + side)[-1] < 0.99
+    r.tcp = lambda t, psm: hand + [0.0, 0.0, 0.05]
+    contact = CUE_NAMES.index('contact_' + side)
+    while r.out[-1].cues[contact] < 0.5:
+        assert r.psm.release_blocked
+        r.run(lambda t: person(**{side: 1.0}), r.t + DT)
+    assert not r.psm.release_blocked
+
+
+@pytest.mark.parametrize('side', ('left', 'right'))
+def test_a_contact_of_one_half_counts_as_the_hand_at_the_gripper(side):
+    """At the contact threshold itself (0.5) a refusal does not block and a block ends."""
+    r = refused_release(side, np.array([0.3, 0.0, 0.4]), after=0.3)
+    assert r.psm.release_blocked
+    cues = dict(zip(CUE_NAMES, r.out[-1].cues))
+    cues['contact_' + side] = 0.5
+    r.psm._check_blocked(r.t, cues)
+    assert not r.psm.release_blocked
+    r = refused_release(side, np.array([0.3, 0.0, 0.4]), after=0.0)
+    assert r.psm.release_latched and not r.psm.release_blocked
+    r.psm._check_blocked(r.t + 1.0, cues)
+    assert r.psm.release_latched and not r.psm.release_blocked
 
 
 def test_a_refusal_without_a_begun_release_changes_nothing():
