@@ -61,6 +61,11 @@ class Target:
     functions: Tuple[str, ...] = ()
 
 
+def tests_of(path: str, *names: str) -> Tuple[str, ...]:
+    """Return the pytest node ids of the tests ``test_<name>`` of one file, in this order."""
+    return tuple(f'{path}::test_{name}' for name in names)
+
+
 #: Smallest and most safety-critical first.
 TARGETS: Tuple[Target, ...] = (
     Target('limits', 'handover_node/motion/limits.py',
@@ -76,8 +81,19 @@ TARGETS: Tuple[Target, ...] = (
            ('test/handover_node/decision/test_mapping.py',),
            ('evaluate', '_range')),
     Target('interlock', 'handover_node/decision/handover_psm.py',
-           ('test/handover_node/decision/test_handover_psm.py', '-k',
-            'refus or release or contact or stale or block'),
+           tests_of('test/handover_node/decision/test_handover_psm.py',
+                    # the refusal tests first: -x stops a mutant at its first failing test
+                    'a_refusal_reads_the_contact_of_its_own_side',
+                    'a_block_after_the_count_takes_the_handover_back',
+                    'a_refusal_shorter_than_the_block_time_is_not_a_block',
+                    'a_refusal_with_the_hand_at_the_gripper_is_not_reversed',
+                    'a_block_ends_on_the_tick_the_hand_is_back_at_the_gripper',
+                    'a_contact_of_one_half_counts_as_the_hand_at_the_gripper',
+                    'a_refusal_without_a_begun_release_changes_nothing',
+                    'a_release_the_interlock_refuses_goes_back_to_the_offer',
+                    'a_stale_contact_never_releases', 'contact_releases_and_goes_home_once',
+                    'a_begun_release_completes_when_the_contact_ends',
+                    'offer_waits_without_contact', 'stale_perception_aborts_the_reach'),
            ('set_release_refused', 'release_refused', '_check_blocked')),
     Target('controller_interlock', 'handover_node/motion/controller.py',
            ('test/handover_node/motion/test_motion_controller.py', '-k',
@@ -90,7 +106,9 @@ TARGETS: Tuple[Target, ...] = (
             '_apply_hands')),
     Target('kernel', 'phase_state_machine/kernel.py',
            ('test/phase_state_machine/test_psm_dynamics.py',
-            'test/phase_state_machine/test_psm_kernel_caches.py')),
+            'test/phase_state_machine/test_psm_kernel_caches.py',
+            *tests_of('test/phase_state_machine/test_psm_transition_timing.py',
+                      'a_transition_takes_the_time_its_speed_parameters_predict'))),
 )
 
 
