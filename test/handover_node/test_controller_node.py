@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 import signal
-import sys
 import threading
 import time
 from typing import Callable, Dict, List, Optional, Tuple
@@ -35,9 +34,9 @@ from handover_node.robot import Q_HOME  # noqa: E402
 from handover_node.motion.limits import JointLimits  # noqa: E402
 from handover_node.motion.config import MotionConfig  # noqa: E402
 from handover_node.ros.qos import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS  # noqa: E402
-from psm_tools.procs import NodeProcess  # noqa: E402
 from psm_tools.waiting import wait_for  # noqa: E402
 from conftest import REPO  # noqa: E402
+from controller_node_fixtures import start_controller_node  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.integration, pytest.mark.timeout(120)]
 
@@ -240,24 +239,13 @@ class Rig:
         self._thread.join(timeout=2.0)
 
 
-def start_node(*args: str) -> NodeProcess:
-    """Start the controller subprocess and wait for its start-up line."""
-    proc = NodeProcess([sys.executable, '-m', 'handover_node.controller_node', '--ros-args',
-                        *args], name='handover_controller')
-    if not proc.wait_for_output('handover_controller: .* Hz, commands on', timeout=30.0):
-        out = proc.output
-        proc.stop()
-        raise RuntimeError(f'handover_controller did not start:\n{out}')
-    return proc
-
-
 @pytest.fixture()
 def rig_node():
     """Yield a factory ``(q0, *ros_args) -> (rig, proc)``; stop both, require a clean exit."""
     made = []
 
     def make(q0=Q_HOME, *args: str):
-        proc = start_node(*args)
+        proc = start_controller_node(*args)
         rig = Rig(q0)
         made.append((rig, proc))
         rig.pub_graph.publish(conv.graph_msg(STATES, TRANSITIONS))
