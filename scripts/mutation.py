@@ -17,7 +17,8 @@ Usage (``make mutation`` runs all targets in order)::
 
 ``--count`` only creates the sessions and prints the number of mutants and the baseline time
 per target: the cost estimate. ``--survivors`` runs only the survivors of the finished sessions
-again, against the current sources and tests (after a test was added for them).
+again, against the current sources and tests (after a test was added for them); ``--resume``
+runs the mutants an interrupted session has not run yet.
 """
 
 from __future__ import annotations
@@ -329,6 +330,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='only count the mutants and time the baseline')
     parser.add_argument('--survivors', action='store_true',
                         help='run the survivors of the sessions in --out again')
+    parser.add_argument('--resume', action='store_true',
+                        help='run the pending mutants of the sessions in --out (an interrupted '
+                             'run)')
     parser.add_argument('--report-only', action='store_true',
                         help='rewrite the report from the sessions already in --out')
     parser.add_argument('--out', type=pathlib.Path, default=REPO / 'build' / 'mutation')
@@ -350,11 +354,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     for target in chosen:
         session = out / f'{target.name}.sqlite'
         seconds = 0.0
-        if args.survivors and session.exists():
-            print(f'{target.name}: {reopen_survivors(session)} survivors to run again',
-                  flush=True)
+        if (args.survivors or args.resume) and session.exists():
+            if args.survivors:
+                print(f'{target.name}: {reopen_survivors(session)} survivors to run again',
+                      flush=True)
             seconds = execute(target, tree, out, session)
-        elif args.survivors:
+        elif args.survivors or args.resume:
             continue
         elif not args.report_only:
             session, to_run = prepare(target, tree, out)
