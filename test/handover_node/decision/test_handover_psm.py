@@ -447,6 +447,44 @@ def test_a_block_after_the_count_takes_the_handover_back(side):
 
 
 @pytest.mark.parametrize('side', ('left', 'right'))
+def test_a_release_resumed_after_a_block_is_counted_again(side):
+    """The hand back while a counted, blocked release reverses: the resumed release counts.
+
+    The block takes the handover back; the release driven anew by the contact is counted once
+    more when it passes count_phase; the release transition dominates throughout.
+    """
+    hand = hand_position(1.1, 0.0, math.pi, 1.0, side)
+    r = refused_release(side, np.array([0.3, 0.0, 0.4]), refusal=0.15, after=0.15,
+                        counted=True)
+    assert r.psm.release_blocked and r.out[-1].handovers == 0
+    k = len(r.out)
+    r.tcp = lambda t, psm: hand + [0.0, 0.0, 0.05]
+    r.run(lambda t: person(**{side: 1.0}), r.t + 3.0)
+    release = f'offer_{side}->home'
+    assert {o.dominant[1] for o in r.out[k - 1:]} == {release, 'home'}  # never back at the offer
+    assert r.out[-1].handovers == 1 and r.out[-1].last_handover == 'offer_' + side
+    assert r.dominant() == 'home'
+
+
+def test_a_refusal_blocks_once_it_has_lasted_the_block_time():
+    """A refusal since t0 blocks (the hand away) from t0 + release_block_time on, not before.
+
+    The age of the refusal is the time since its stamp, whatever the clock reads.
+    """
+    r = refused_release('left', np.array([0.3, 0.0, 0.4]), after=0.0)
+    assert r.psm.release_latched and not r.psm.release_blocked
+    cues = dict(zip(CUE_NAMES, r.out[-1].cues))
+    assert cues['contact_left'] == 0.0
+    block = r.psm.config.release_block_time
+    r.psm.set_release_refused(False, 0.0)
+    r.psm.set_release_refused(True, 0.0)
+    r.psm._check_blocked(block * (1.0 - 1e-9), cues)
+    assert r.psm.release_latched and not r.psm.release_blocked
+    r.psm._check_blocked(block, cues)
+    assert r.psm.release_blocked and not r.psm.release_latched
+
+
+@pytest.mark.parametrize('side', ('left', 'right'))
 def test_a_block_ends_on_the_tick_the_hand_is_back_at_the_gripper(side):
     """A blocked release ends its block at the first tick with that hand's contact >= 0.5.
 
