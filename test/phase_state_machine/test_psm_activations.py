@@ -9,11 +9,13 @@ show it.
 
 import math
 
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
 from phase_state_machine.activations import (edge_activations, edge_phases, outputs,
                                              outputs_small, state_activations)
+from phase_state_machine.reference import dense_activations
 
 SRC = np.array([0])
 DST = np.array([1])
@@ -56,3 +58,37 @@ def test_a_transition_rises_to_one_half_way_and_falls_back(impl, scale):
     # the states hand over: i fully active at the start, j at the end, none at the middle
     assert st[0][0] == pytest.approx(1.0) and st[-1][1] == pytest.approx(1.0)
     assert np.max(st[mid]) == pytest.approx(0.0, abs=1e-6)
+
+
+@st.composite
+def graphs_and_states(draw):
+    """Draw (src, dst, x): a graph of 2 to 7 states and a non-zero state of either sign."""
+    n = draw(st.integers(2, 7))
+    pairs = [(i, j) for i in range(n) for j in range(n) if i != j]
+    edges = draw(st.lists(st.sampled_from(pairs), min_size=1, max_size=len(pairs), unique=True))
+    x = np.array(draw(st.lists(st.floats(-2.0, 2.0), min_size=n, max_size=n)))
+    x[draw(st.integers(0, n - 1))] = draw(st.floats(0.05, 2.0))  # never the origin
+    src, dst = (np.array(v) for v in zip(*edges))
+    return src, dst, x
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, database=None)
+@given(graphs_and_states())
+def test_every_implementation_gives_the_activation_pattern_of_the_dense_reference(case):
+    """Λ of every transition and state equals the dense matrix formula, for any graph and x.
+
+    The reference builds the whole (n, n) matrix from one expression (reference.py); the
+    per-edge implementations gather, clip and normalise their own way and add ``TINY`` to their
+    denominators: with some ``|x_i| >= 0.05`` that moves Λ by less than 1e-7.
+    """
+    src, dst, x = case
+    t = np.zeros((len(x), len(x)))
+    t[dst, src] = 1.0
+    ref = dense_activations(x, t)
+    lam = edge_activations(x, src, dst)
+    impls = {'properties': (lam, state_activations(x, lam)),
+             'outputs': outputs(x, src, dst)[::2],
+             'small': outputs_small(x, [(int(i), int(j), 0.0) for i, j in zip(src, dst)])[::2]}
+    for name, (edges, states) in impls.items():
+        assert np.allclose(edges, ref[dst, src], rtol=1e-6, atol=1e-7), name
+        assert np.allclose(states, np.diag(ref), rtol=1e-6, atol=1e-7), name
