@@ -85,7 +85,9 @@ TARGETS: Tuple[Target, ...] = (
            tests_of('test/handover_node/decision/test_handover_psm.py',
                     # the refusal tests first: -x stops a mutant at its first failing test
                     'a_refusal_reads_the_contact_of_its_own_side',
+                    'a_refusal_blocks_once_it_has_lasted_the_block_time',
                     'a_block_after_the_count_takes_the_handover_back',
+                    'a_release_resumed_after_a_block_is_counted_again',
                     'a_refusal_shorter_than_the_block_time_is_not_a_block',
                     'a_refusal_with_the_hand_at_the_gripper_is_not_reversed',
                     'a_block_ends_on_the_tick_the_hand_is_back_at_the_gripper',
