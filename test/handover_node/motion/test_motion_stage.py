@@ -143,6 +143,42 @@ def test_a_hand_counts_from_the_tick_after_its_arrival_and_expires(library):
     assert stage.core.hand_status['left'] == 'default', 'kept after hand_timeout'
 
 
+def test_a_tick_after_missed_ones_moves_the_gripper_for_the_time_that_passed(library):
+    """The stage gives the controller the time since its last tick: the gripper keeps pace.
+
+    At home the gripper opens at its rate; a tick 3 periods after the last one opens it by
+    3 periods' worth, as the controller's catch-up rule says (GRIPPER_CATCH_UP).
+    """
+    motion, _ = library
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.0, 0.0)
+    stage.on_psm(*state('home'), 0.0)
+    first = stage.tick(DT).output.gripper
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.0, 4 * DT)
+    stage.on_psm(*state('home'), 4 * DT)
+    late = stage.tick(4 * DT).output.gripper
+    assert late - first == pytest.approx(3 * DT * motion.gripper.rate)
+
+
+def test_a_joint_state_without_fingers_keeps_the_last_finger_opening(library):
+    """A joint state without finger joints keeps the last measured finger opening.
+
+    The controller reads the object between the fingers from that opening (held wider than
+    commanded), so the object stays held while joint states come without finger joints.
+    """
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.03, 0.0)
+    stage.on_psm(*state('holding'), 0.0)
+    stage.tick(DT)
+    run(stage, DT, 100, psm=lambda t: state('holding'), joints=False)
+    for k in range(20):
+        t = 101 * DT + k * DT
+        stage.on_joint_state(stage.last.q_cmd, np.zeros(7), None if k else 0.03, t)
+        stage.on_psm(*state('holding'), t)
+        stage.tick(t)
+        assert stage.core.holding_object, k
+
+
 def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
     """The TCP pose every rate/tcp_pose_rate ticks (from the first); refused only on change."""
     stage = make(library, tcp_pose_rate=50.0)
