@@ -179,6 +179,38 @@ def test_a_joint_state_without_fingers_keeps_the_last_finger_opening(library):
         assert stage.core.holding_object, k
 
 
+def test_a_hand_is_not_used_at_its_arrival_instant_even_when_that_instant_ticks_twice(library):
+    """Two ticks at one instant (a clock that did not advance) leave a hand of that instant.
+
+    The hand counts from the first tick after it; only a clock that went back takes every
+    pending hand at once.
+    """
+    stage = make(library)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 0.0, 5, psm=hold)
+    t = 5 * DT
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), t)
+    run(stage, t, 1, psm=hold)
+    run(stage, t, 1, psm=hold)
+    assert stage.core.hand_status['left'] == 'default'
+    run(stage, t + DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
+
+
+def test_the_phase_velocities_reach_the_mixer_and_may_be_left_out(library):
+    """dΦ/dt given with Λ/Φ drives the mixed velocity; Λ/Φ without it are taken as well."""
+    moving, still = make(library), make(library)
+    for stage, rate in ((moving, 1 / 1.5), (still, 0.0)):
+        run(stage, 0.0, 3, psm=lambda t: edge('home', 'at_object', 0.4, rate))
+    assert np.max(np.abs(moving.last.mixed_velocity)) > 1e-3
+    assert np.max(np.abs(still.last.mixed_velocity)) < 1e-9
+    lam_s, lam_e, phi, _ = edge('home', 'at_object', 0.4, 0.0)
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.0)
+    stage.on_psm(lam_s, lam_e, phi, None, 0.0)
+    assert stage.tick(DT).hold_reason == ''
+
+
 def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
     """The TCP pose every rate/tcp_pose_rate ticks (from the first); refused only on change."""
     stage = make(library, tcp_pose_rate=50.0)
