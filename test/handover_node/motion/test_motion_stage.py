@@ -9,6 +9,8 @@ interlock's state once per change, and a graph rebuild that continues the comman
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -126,6 +128,34 @@ def test_a_jump_of_the_measured_joints_restarts_the_stream_there(library):
     assert stage.resyncs == 1  # the tracking lag of a moving arm is no jump
 
 
+def test_a_change_of_exactly_the_resync_error_is_no_jump(library):
+    """Only a change of the measured joints by more than RESYNC_ERROR restarts the stream."""
+    stage = make(library)
+    run(stage, 0.0, 5, psm=lambda t: state('home'))
+    for jump, resyncs in ((RESYNC_ERROR, 0), (np.nextafter(RESYNC_ERROR, 1.0), 1)):
+        base = stage.last.q_cmd.copy()
+        base[0] = 0.0
+        stage.on_joint_state(base, np.zeros(7), 0.04, 5 * DT)
+        jumped = base.copy()
+        jumped[0] = jump
+        stage.on_joint_state(jumped, np.zeros(7), 0.04, 5 * DT)
+        stage.on_psm(*state('home'), 5 * DT)
+        stage.tick(6 * DT)
+        assert stage.resyncs == resyncs, jump
+
+
+def test_inputs_exactly_as_old_as_their_timeout_are_fresh_and_later_ones_from_the_future(library):
+    """Λ/Φ psm_timeout old still drive the arm; an input stamped after now has no age (inf)."""
+    stage = make(library, psm_timeout=0.1)
+    stage.on_psm(*state('home'), 0.0)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.1)
+    assert stage.tick(0.1).hold_reason == ''
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.1 + DT)
+    assert stage.tick(0.1 + DT).hold_reason == 'stale Λ/Φ'
+    assert stage.age('psm', 0.1) == pytest.approx(0.1)
+    assert stage.age('psm', -0.5) == math.inf  # the clock went back
+
+
 def test_a_hand_counts_from_the_tick_after_its_arrival_and_expires(library):
     """A hand arriving at the tick's instant is used by the next tick; hand_timeout drops it."""
     stage = make(library, hand_timeout=0.2)
@@ -216,7 +246,7 @@ def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
     stage = make(library, tcp_pose_rate=50.0)
     steps = run(stage, 0.0, 20, psm=lambda t: state('home'))
     with_tcp = [k for k, s in enumerate(steps) if s.tcp is not None]
-    assert with_tcp == [0, 5, 10, 15]
+    assert with_tcp == [0, 5, 10, 15] and stage.ticks == 20
     pos, rot = steps[0].tcp
     expected = stage.kin.fk(Q_HOME)
     np.testing.assert_allclose(pos, expected[0], atol=1e-12)
