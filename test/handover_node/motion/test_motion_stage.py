@@ -145,10 +145,14 @@ def test_a_change_of_exactly_the_resync_error_is_no_jump(library):
 
 
 def test_inputs_exactly_as_old_as_their_timeout_are_fresh_and_later_ones_from_the_future(library):
-    """Λ/Φ psm_timeout old still drive the arm; an input stamped after now has no age (inf)."""
-    stage = make(library, psm_timeout=0.1)
+    """Inputs their timeout old still drive the arm; an input stamped after now has no age (inf).
+
+    Λ/Φ and joint states exactly psm_timeout and joint_state_timeout old are fresh; later Λ/Φ
+    are stale.
+    """
+    stage = make(library, psm_timeout=0.1, joint_state_timeout=0.1)
     stage.on_psm(*state('home'), 0.0)
-    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.1)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.0)
     assert stage.tick(0.1).hold_reason == ''
     stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.1 + DT)
     assert stage.tick(0.1 + DT).hold_reason == 'stale Λ/Φ'
@@ -225,6 +229,27 @@ def test_a_hand_is_not_used_at_its_arrival_instant_even_when_that_instant_ticks_
     assert stage.core.hand_status['left'] == 'default'
     run(stage, t + DT, 1, psm=hold)
     assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
+
+
+def test_a_hand_from_before_the_clock_went_back_never_overrides_a_newer_one(library):
+    """A clock that went back takes the pending hands at once: none waits for its old stamp.
+
+    A hand pose stamped at the last tick (5 s) is pending when the clock goes back to 1 s; a
+    newer pose at 1 s follows. When the clock passes 5 s again, the newer pose is still used.
+    """
+    stage = make(library, hand_timeout=10.0)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 4.9, 26, psm=hold)
+    last = 4.9 + 25 * DT
+    stage.receive_hand('left', np.array([3.0, 3.0, 3.0]), last)  # out of reach
+    run(stage, 1.0, 1, psm=hold)  # the clock went back
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 1.0)
+    run(stage, 1.0 + DT, 100, psm=hold)
+    assert stage.core.hand_status['left'] == 'converged'
+    goal = stage.core.offer_joints['left']
+    run(stage, last + DT, 50, psm=hold)
+    assert stage.core.hand_status['left'] == 'converged'
+    np.testing.assert_array_equal(stage.core.offer_joints['left'], goal)
 
 
 def test_the_phase_velocities_reach_the_mixer_and_may_be_left_out(library):
