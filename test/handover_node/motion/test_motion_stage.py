@@ -266,6 +266,20 @@ def test_the_phase_velocities_reach_the_mixer_and_may_be_left_out(library):
     assert stage.tick(DT).hold_reason == ''
 
 
+def test_a_hand_exactly_hand_timeout_old_is_still_used(library):
+    """The hand drops out after hand_timeout, not at it."""
+    stage = make(library, hand_timeout=0.25)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 0.0)
+    run(stage, DT, 62, psm=hold)
+    assert stage.core.hand_status['left'] != 'default'
+    run(stage, 0.25, 1, psm=hold)
+    assert stage.age('left_hand', 0.25) == 0.25
+    assert stage.core.hand_status['left'] != 'default'
+    run(stage, 0.25 + DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] == 'default'
+
+
 def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
     """The TCP pose every rate/tcp_pose_rate ticks (from the first); refused only on change."""
     stage = make(library, tcp_pose_rate=50.0)
