@@ -231,6 +231,18 @@ def test_a_hand_is_not_used_at_its_arrival_instant_even_when_that_instant_ticks_
     assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
 
 
+def test_a_hand_stamped_ahead_of_the_clock_waits_for_it(library):
+    """A hand arriving a few periods ahead of the stage's clock is used once the clock passes."""
+    stage = make(library)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 0.0, 5, psm=hold)
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 8 * DT)
+    run(stage, 5 * DT, 4, psm=hold)  # up to the arrival's instant
+    assert stage.core.hand_status['left'] == 'default'
+    run(stage, 9 * DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
+
+
 def test_a_hand_from_before_the_clock_went_back_never_overrides_a_newer_one(library):
     """A clock that went back takes the pending hands at once: none waits for its old stamp.
 
