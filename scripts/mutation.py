@@ -260,12 +260,16 @@ def equivalents() -> Dict[Tuple[str, str, str, str, str], str]:
     return table
 
 
-def results(target: Target, session: pathlib.Path) -> dict:
-    """Return the counts and the survivors of one finished session."""
+def results(target: Target, session: pathlib.Path, tree: pathlib.Path) -> dict:
+    """Return the counts and the survivors of one finished session.
+
+    The survivors' source lines are read from ``tree``, the copy the mutants were applied to
+    (the working tree may have moved on since).
+    """
     from cosmic_ray.work_db import use_db, WorkDB
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
-    source = (REPO / target.module).read_text().splitlines()
+    source = (tree / target.module).read_text().splitlines()
     known = equivalents()
     counts = dict.fromkeys(('mutants', 'skipped', 'killed', 'survived', 'incompetent',
                             'pending', 'equivalent'), 0)
@@ -384,7 +388,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         else:
             timing = out / f'{target.name}.seconds'
             seconds = float(timing.read_text()) if timing.exists() else math.nan
-        rows.append((target, results(target, session), seconds))
+        rows.append((target, results(target, session, tree), seconds))
         print(f'{target.name}: {rows[-1][1]["counts"]}', flush=True)
         write_report(out, rows)
     if rows:
