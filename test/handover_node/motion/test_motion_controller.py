@@ -1,5 +1,7 @@
 """The controller core: construction, start, limits on random streams, offers, gripper, hold."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -200,8 +202,6 @@ def test_min_weight_skip_changes_commands_negligibly():
     Fed with the real PSM's Λ/Φ of a hand switch, a controller that mixes every component and one
     that skips those below 1e-4 of ΣΛ command the same joints to within 1e-5 rad.
     """
-    import dataclasses
-
     from handover_node.decision.config import default_handover_file, load_handover_config
     from handover_node.decision.handover_psm import HandoverPSM
     from sim_bridge.scenario import load_scenario
@@ -328,3 +328,41 @@ def test_a_hand_leaving_a_half_open_gripper_with_the_object_is_refused(config, l
     rows = _release_run(c, lambda t: at_tcp if t < 10.3 else None)
     assert any(r for t, r, _ in rows if 10.3 < t < 10.6)
     assert 0.0 < max(g for t, _, g in rows if t > 10.0) < 0.025  # held, the object inside
+
+
+def test_a_tick_or_hold_accepts_only_the_command_period(config, library):
+    """``dt`` given to tick or hold must be the command period (to 1e-6 of it)."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    lam[0, 0] = 1.0
+    c.tick(lam, np.zeros((n, n)), dt=c.dt)
+    c.hold(dt=c.dt)
+    for dt in (2.0 * c.dt, c.dt * (1.0 + 1e-5)):
+        with pytest.raises(ValueError, match='command period'):
+            c.tick(lam, np.zeros((n, n)), dt=dt)
+        with pytest.raises(ValueError, match='command period'):
+            c.hold(dt=dt)
+
+
+def test_a_release_radius_of_zero_turns_the_interlock_off(config, library):
+    """With release_radius 0 the gripper opens at the release although no hand is there."""
+    off = dataclasses.replace(config, gripper=dataclasses.replace(config.gripper,
+                                                                  release_radius=0.0))
+    c = make(off, library)
+    rows = _release_run(c, None)
+    assert c.release_blocked == 0 and not any(r for _, r, _ in rows)
+    assert max(g for t, _, g in rows if t > 10.0) > 0.03
+
+
+def test_fingers_that_follow_their_command_hold_no_object(config, library):
+    """Only fingers held more than grasp_detect wider than commanded hold the object."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    lam[0, 0] = 1.0
+    detect = config.gripper.grasp_detect
+    for extra, holding in ((0.0, False), (0.5 * detect, False), (2.0 * detect, True)):
+        c.set_measured_gripper(c.tick(lam, np.zeros((n, n))).gripper + extra)
+        c.tick(lam, np.zeros((n, n)))
+        assert c.holding_object == holding, extra
