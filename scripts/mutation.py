@@ -17,7 +17,8 @@ Usage (``make mutation`` runs all targets in order)::
 
 ``--count`` only creates the sessions and prints the number of mutants and the baseline time
 per target: the cost estimate. ``--survivors`` runs only the survivors of the finished sessions
-again, against the current sources and tests (after a test was added for them).
+again, against the current sources and tests (after a test was added for them); ``--resume``
+runs the mutants an interrupted session has not run yet.
 """
 
 from __future__ import annotations
@@ -61,6 +62,11 @@ class Target:
     functions: Tuple[str, ...] = ()
 
 
+def tests_of(path: str, *names: str) -> Tuple[str, ...]:
+    """Return the pytest node ids of the tests ``test_<name>`` of one file, in this order."""
+    return tuple(f'{path}::test_{name}' for name in names)
+
+
 #: Smallest and most safety-critical first.
 TARGETS: Tuple[Target, ...] = (
     Target('limits', 'handover_node/motion/limits.py',
@@ -76,12 +82,32 @@ TARGETS: Tuple[Target, ...] = (
            ('test/handover_node/decision/test_mapping.py',),
            ('evaluate', '_range')),
     Target('interlock', 'handover_node/decision/handover_psm.py',
-           ('test/handover_node/decision/test_handover_psm.py', '-k',
-            'refus or release or contact or stale'),
+           tests_of('test/handover_node/decision/test_handover_psm.py',
+                    # the refusal tests first: -x stops a mutant at its first failing test
+                    'a_refusal_reads_the_contact_of_its_own_side',
+                    'a_refusal_blocks_once_it_has_lasted_the_block_time',
+                    'a_block_after_the_count_takes_the_handover_back',
+                    'a_release_resumed_after_a_block_is_counted_again',
+                    'a_refusal_shorter_than_the_block_time_is_not_a_block',
+                    'a_refusal_with_the_hand_at_the_gripper_is_not_reversed',
+                    'a_block_ends_on_the_tick_the_hand_is_back_at_the_gripper',
+                    'a_contact_of_one_half_counts_as_the_hand_at_the_gripper',
+                    'a_refusal_without_a_begun_release_changes_nothing',
+                    'a_release_the_interlock_refuses_goes_back_to_the_offer',
+                    'a_stale_contact_never_releases', 'contact_releases_and_goes_home_once',
+                    'a_begun_release_completes_when_the_contact_ends',
+                    'offer_waits_without_contact', 'stale_perception_aborts_the_reach'),
            ('set_release_refused', 'release_refused', '_check_blocked')),
     Target('controller_interlock', 'handover_node/motion/controller.py',
-           ('test/handover_node/motion/test_motion_controller.py', '-k',
-            'interlock or gripper or refused or hold_and_invalid'),
+           tests_of('test/handover_node/motion/test_motion_controller.py',
+                    # the fastest first
+                    'hold_and_invalid_input',
+                    'the_gripper_keeps_pace_with_the_clock_after_missed_ticks',
+                    'an_opening_gripper_left_behind_is_not_a_refused_release',
+                    'release_interlock_lets_a_hand_at_the_gripper_take_it',
+                    'release_interlock_refuses_without_a_hand_and_says_so',
+                    'a_hand_leaving_a_half_open_gripper_with_the_object_is_refused',
+                    'gripper_grasps_and_releases'),
            ('set_measured_gripper', 'holding_object', '_update_object', '_release_allowed',
             'tick', 'hold', '_rate_limit_gripper')),
     Target('stale_hold', 'handover_node/motion/stage.py',
@@ -90,7 +116,9 @@ TARGETS: Tuple[Target, ...] = (
             '_apply_hands')),
     Target('kernel', 'phase_state_machine/kernel.py',
            ('test/phase_state_machine/test_psm_dynamics.py',
-            'test/phase_state_machine/test_psm_kernel_caches.py')),
+            'test/phase_state_machine/test_psm_kernel_caches.py',
+            *tests_of('test/phase_state_machine/test_psm_transition_timing.py',
+                      'a_transition_takes_the_time_its_speed_parameters_predict'))),
 )
 
 
@@ -232,12 +260,16 @@ def equivalents() -> Dict[Tuple[str, str, str, str, str], str]:
     return table
 
 
-def results(target: Target, session: pathlib.Path) -> dict:
-    """Return the counts and the survivors of one finished session."""
+def results(target: Target, session: pathlib.Path, tree: pathlib.Path) -> dict:
+    """Return the counts and the survivors of one finished session.
+
+    The survivors' source lines are read from ``tree``, the copy the mutants were applied to
+    (the working tree may have moved on since).
+    """
     from cosmic_ray.work_db import use_db, WorkDB
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
-    source = (REPO / target.module).read_text().splitlines()
+    source = (tree / target.module).read_text().splitlines()
     known = equivalents()
     counts = dict.fromkeys(('mutants', 'skipped', 'killed', 'survived', 'incompetent',
                             'pending', 'equivalent'), 0)
@@ -311,6 +343,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                         help='only count the mutants and time the baseline')
     parser.add_argument('--survivors', action='store_true',
                         help='run the survivors of the sessions in --out again')
+    parser.add_argument('--resume', action='store_true',
+                        help='run the pending mutants of the sessions in --out (an interrupted '
+                             'run)')
     parser.add_argument('--report-only', action='store_true',
                         help='rewrite the report from the sessions already in --out')
     parser.add_argument('--out', type=pathlib.Path, default=REPO / 'build' / 'mutation')
@@ -325,16 +360,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not args.report_only:
         copy_tree(tree)
     os.environ['PYTHONPATH'] = str(tree)
+    # the selections need none of the installed pytest plugins: 0.3 s less per mutant
+    os.environ['PYTEST_DISABLE_PLUGIN_AUTOLOAD'] = '1'
     os.environ.setdefault('MUJOCO_GL', 'egl')
     rows = []
     for target in chosen:
         session = out / f'{target.name}.sqlite'
         seconds = 0.0
-        if args.survivors and session.exists():
-            print(f'{target.name}: {reopen_survivors(session)} survivors to run again',
-                  flush=True)
+        if (args.survivors or args.resume) and session.exists():
+            if args.survivors:
+                print(f'{target.name}: {reopen_survivors(session)} survivors to run again',
+                      flush=True)
             seconds = execute(target, tree, out, session)
-        elif args.survivors:
+        elif args.survivors or args.resume:
             continue
         elif not args.report_only:
             session, to_run = prepare(target, tree, out)
@@ -350,7 +388,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         else:
             timing = out / f'{target.name}.seconds'
             seconds = float(timing.read_text()) if timing.exists() else math.nan
-        rows.append((target, results(target, session), seconds))
+        rows.append((target, results(target, session, tree), seconds))
         print(f'{target.name}: {rows[-1][1]["counts"]}', flush=True)
         write_report(out, rows)
     if rows:

@@ -9,6 +9,8 @@ interlock's state once per change, and a graph rebuild that continues the comman
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -151,6 +153,38 @@ def test_after_the_clock_goes_back_nothing_until_a_joint_state_of_the_new_clock(
         assert np.all(v <= stage.core.filter.limits.v_max + 1e-9)
 
 
+def test_a_change_of_exactly_the_resync_error_is_no_jump(library):
+    """Only a change of the measured joints by more than RESYNC_ERROR restarts the stream."""
+    stage = make(library)
+    run(stage, 0.0, 5, psm=lambda t: state('home'))
+    for jump, resyncs in ((RESYNC_ERROR, 0), (np.nextafter(RESYNC_ERROR, 1.0), 1)):
+        base = stage.last.q_cmd.copy()
+        base[0] = 0.0
+        stage.on_joint_state(base, np.zeros(7), 0.04, 5 * DT)
+        jumped = base.copy()
+        jumped[0] = jump
+        stage.on_joint_state(jumped, np.zeros(7), 0.04, 5 * DT)
+        stage.on_psm(*state('home'), 5 * DT)
+        stage.tick(6 * DT)
+        assert stage.resyncs == resyncs, jump
+
+
+def test_inputs_exactly_as_old_as_their_timeout_are_fresh_and_later_ones_from_the_future(library):
+    """Inputs their timeout old still drive the arm; an input stamped after now has no age (inf).
+
+    Λ/Φ and joint states exactly psm_timeout and joint_state_timeout old are fresh; later Λ/Φ
+    are stale.
+    """
+    stage = make(library, psm_timeout=0.1, joint_state_timeout=0.1)
+    stage.on_psm(*state('home'), 0.0)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.0)
+    assert stage.tick(0.1).hold_reason == ''
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.1 + DT)
+    assert stage.tick(0.1 + DT).hold_reason == 'stale Λ/Φ'
+    assert stage.age('psm', 0.1) == pytest.approx(0.1)
+    assert stage.age('psm', -0.5) == math.inf  # the clock went back
+
+
 def test_a_hand_counts_from_the_tick_after_its_arrival_and_expires(library):
     """A hand arriving at the tick's instant is used by the next tick; hand_timeout drops it."""
     stage = make(library, hand_timeout=0.2)
@@ -168,12 +202,127 @@ def test_a_hand_counts_from_the_tick_after_its_arrival_and_expires(library):
     assert stage.core.hand_status['left'] == 'default', 'kept after hand_timeout'
 
 
+def test_a_tick_after_missed_ones_moves_the_gripper_for_the_time_that_passed(library):
+    """The stage gives the controller the time since its last tick: the gripper keeps pace.
+
+    At home the gripper opens at its rate; a tick 3 periods after the last one opens it by
+    3 periods' worth, as the controller's catch-up rule says (GRIPPER_CATCH_UP).
+    """
+    motion, _ = library
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.0, 0.0)
+    stage.on_psm(*state('home'), 0.0)
+    first = stage.tick(DT).output.gripper
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.0, 4 * DT)
+    stage.on_psm(*state('home'), 4 * DT)
+    late = stage.tick(4 * DT).output.gripper
+    assert late - first == pytest.approx(3 * DT * motion.gripper.rate)
+
+
+def test_a_joint_state_without_fingers_keeps_the_last_finger_opening(library):
+    """A joint state without finger joints keeps the last measured finger opening.
+
+    The controller reads the object between the fingers from that opening (held wider than
+    commanded), so the object stays held while joint states come without finger joints.
+    """
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.03, 0.0)
+    stage.on_psm(*state('holding'), 0.0)
+    stage.tick(DT)
+    run(stage, DT, 100, psm=lambda t: state('holding'), joints=False)
+    for k in range(20):
+        t = 101 * DT + k * DT
+        stage.on_joint_state(stage.last.q_cmd, np.zeros(7), None if k else 0.03, t)
+        stage.on_psm(*state('holding'), t)
+        stage.tick(t)
+        assert stage.core.holding_object, k
+
+
+def test_a_hand_is_not_used_at_its_arrival_instant_even_when_that_instant_ticks_twice(library):
+    """Two ticks at one instant (a clock that did not advance) leave a hand of that instant.
+
+    The hand counts from the first tick after it; only a clock that went back takes every
+    pending hand at once.
+    """
+    stage = make(library)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 0.0, 5, psm=hold)
+    t = 5 * DT
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), t)
+    run(stage, t, 1, psm=hold)
+    run(stage, t, 1, psm=hold)
+    assert stage.core.hand_status['left'] == 'default'
+    run(stage, t + DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
+
+
+def test_a_hand_stamped_ahead_of_the_clock_waits_for_it(library):
+    """A hand arriving a few periods ahead of the stage's clock is used once the clock passes."""
+    stage = make(library)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 0.0, 5, psm=hold)
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 8 * DT)
+    run(stage, 5 * DT, 4, psm=hold)  # up to the arrival's instant
+    assert stage.core.hand_status['left'] == 'default'
+    run(stage, 9 * DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] in ('converged', 'failed', 'unreachable')
+
+
+def test_a_hand_from_before_the_clock_went_back_never_overrides_a_newer_one(library):
+    """A clock that went back takes the pending hands at once: none waits for its old stamp.
+
+    A hand pose stamped at the last tick (5 s) is pending when the clock goes back to 1 s; a
+    newer pose at 1 s follows. When the clock passes 5 s again, the newer pose is still used.
+    """
+    stage = make(library, hand_timeout=10.0)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    run(stage, 4.9, 26, psm=hold)
+    last = 4.9 + 25 * DT
+    stage.receive_hand('left', np.array([3.0, 3.0, 3.0]), last)  # out of reach
+    run(stage, 1.0, 1, psm=hold)  # the clock went back
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 1.0)
+    run(stage, 1.0 + DT, 100, psm=hold)
+    assert stage.core.hand_status['left'] == 'converged'
+    goal = stage.core.offer_joints['left']
+    run(stage, last + DT, 50, psm=hold)
+    assert stage.core.hand_status['left'] == 'converged'
+    np.testing.assert_array_equal(stage.core.offer_joints['left'], goal)
+
+
+def test_the_phase_velocities_reach_the_mixer_and_may_be_left_out(library):
+    """dΦ/dt given with Λ/Φ drives the mixed velocity; Λ/Φ without it are taken as well."""
+    moving, still = make(library), make(library)
+    for stage, rate in ((moving, 1 / 1.5), (still, 0.0)):
+        run(stage, 0.0, 3, psm=lambda t: edge('home', 'at_object', 0.4, rate))
+    assert np.max(np.abs(moving.last.mixed_velocity)) > 1e-3
+    assert np.max(np.abs(still.last.mixed_velocity)) < 1e-9
+    lam_s, lam_e, phi, _ = edge('home', 'at_object', 0.4, 0.0)
+    stage = make(library)
+    stage.on_joint_state(np.array(Q_HOME), np.zeros(7), 0.04, 0.0)
+    stage.on_psm(lam_s, lam_e, phi, None, 0.0)
+    assert stage.tick(DT).hold_reason == ''
+
+
+def test_a_hand_exactly_hand_timeout_old_is_still_used(library):
+    """The hand drops out after hand_timeout, not at it."""
+    stage = make(library, hand_timeout=0.25)
+    hold = lambda t: state('offer_left')  # noqa: E731
+    stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 0.0)
+    run(stage, DT, 62, psm=hold)
+    assert stage.core.hand_status['left'] != 'default'
+    run(stage, 0.25, 1, psm=hold)
+    assert stage.age('left_hand', 0.25) == 0.25
+    assert stage.core.hand_status['left'] != 'default'
+    run(stage, 0.25 + DT, 1, psm=hold)
+    assert stage.core.hand_status['left'] == 'default'
+
+
 def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
     """The TCP pose every rate/tcp_pose_rate ticks (from the first); refused only on change."""
     stage = make(library, tcp_pose_rate=50.0)
     steps = run(stage, 0.0, 20, psm=lambda t: state('home'))
     with_tcp = [k for k, s in enumerate(steps) if s.tcp is not None]
-    assert with_tcp == [0, 5, 10, 15]
+    assert with_tcp == [0, 5, 10, 15] and stage.ticks == 20
     pos, rot = steps[0].tcp
     expected = stage.kin.fk(Q_HOME)
     np.testing.assert_allclose(pos, expected[0], atol=1e-12)
