@@ -190,8 +190,9 @@ def test_a_symmetric_tie_goes_to_the_preferred_hand_swiftly(preference, side):
 def test_hesitant_when_ready_without_hands():
     """Ready, no hand out: both offers biased a little, halting greediness, only a slow creep.
 
-    The robot leans towards its preferred hand (the person's right); without a preference
-    neither side is preferred.
+    With the shipped b_lead 0 neither side is preferred; with a lean (b_lead > 0) the robot
+    creeps towards its preferred hand (the person's right), and without a preference again
+    neither side is.
     """
     r = holding_run()
     r.run(lambda t: person(), 15.0)
@@ -199,9 +200,15 @@ def test_hesitant_when_ready_without_hands():
     assert 0.0 <= r.out[-1].greediness[k] <= 1.0
     assert 0.0 < r.out[-1].bias[r.psm.edge_names.index('holding->offer_left')] < 0.01
     left, right = r.edge('holding->offer_left'), r.edge('holding->offer_right')
+    assert np.allclose(left, right) and 0.0 < right[-1] < 0.5
+    r = holding_run()
+    r.psm.set_gain('b_lead', 0.004)
+    r.run(lambda t: person(), 15.0)
+    left, right = r.edge('holding->offer_left'), r.edge('holding->offer_right')
     assert np.all(right >= left - 1e-12) and right[-1] > left[-1]  # leans to the preference
     assert 0.0 < left[-1] < right[-1] < 0.5 and r.state('offer_right')[-1] < 0.5
     r = Run()
+    r.psm.set_gain('b_lead', 0.004)
     r.psm.set_gain('preference', 0.0)
     r.run(lambda t: person(), 15.0)
     assert np.allclose(r.edge('holding->offer_left'), r.edge('holding->offer_right'))

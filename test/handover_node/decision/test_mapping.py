@@ -82,12 +82,15 @@ def evaluate(repo_root, **kw):
 def test_starting_mapping_of_architecture_table(repo_root):
     """The project mapping reproduces the architecture.md table."""
     b, g = evaluate(repo_root, readiness=1.0, facing=1.0, proximity=1.0)
-    # ready, no hand: a creep, leaning to the robot's preferred hand (the person's right)
-    assert 0 < b['holding->offer_left'] < b['holding->offer_right'] < 0.02
+    # ready, no hand: a creep to both offers (the shipped b_lead 0: no lean)
+    assert 0 < b['holding->offer_left'] == b['holding->offer_right'] < 0.02
     assert 0.0 <= g['offer_left'] == g['offer_right'] <= 1.0  # halting: creeps on the bias
     states, transitions, spec = config_mapping(repo_root)
     m = CueMapping(states, transitions, CUE_NAMES, spec)
     edges = {e: k for k, e in enumerate(m.edges)}
+    # with a lean, towards the robot's preferred hand (the person's right)
+    bias, _ = m.evaluate(cues(readiness=1.0, facing=1.0, proximity=1.0), {'b_lead': 0.004})
+    assert 0 < bias[edges['holding->offer_left']] < bias[edges['holding->offer_right']] < 0.02
     for decisiveness, greedy in ((1.0, True), (0.0, False)):
         bias, greed = m.evaluate(cues(readiness=1.0, facing=1.0, proximity=1.0),
                                  {'decisiveness': decisiveness})
