@@ -388,13 +388,12 @@ class HandoverController:
         vel = res.velocity
         grip = float(wn @ np.array(grips))
         hand_distance = None
+        tempo = 1.0  # the governor off: it never leaves full tempo
         if self.tempo.cfg.enabled:
             # the TCP where the command is, and the velocity the reference gives it
             tcp, tcp_velocity = self.kin.tcp_motion(self.filter.p, vel)
             hand_distance = self._hand_distance(tcp)
             tempo = self.tempo.update(vel, tcp_velocity, hand_distance, elapsed)
-        else:
-            tempo = self.tempo.update(vel, np.zeros(3), None, elapsed)
         self._update_object()
         self.release_refused = False
         if grip > self._gripper and not self._release_allowed(hand_distance):

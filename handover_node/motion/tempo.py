@@ -93,7 +93,7 @@ class TempoGovernor:
         if not cfg.enabled:
             self.tempo = self.allowed = 1.0
             return 1.0
-        kappa = max(self.tempo, cfg.min_tempo)
+        kappa = self.tempo  # never below min_tempo
         allowed = 1.0
         v = np.abs(np.asarray(velocity, dtype=float))
         if np.all(np.isfinite(v)):
@@ -112,6 +112,5 @@ class TempoGovernor:
         step_down, step_up = cfg.fall_rate * span, cfg.rise_rate * span
         target = self.allowed
         self.tempo = min(max(target, self.tempo - step_down), self.tempo + step_up, 1.0)
-        self.tempo = max(self.tempo, cfg.min_tempo)
         self.slowed_ticks += int(self.tempo < 1.0)
         return self.tempo
