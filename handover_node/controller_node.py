@@ -228,7 +228,7 @@ class HandoverControllerNode(Node):
         start = time.perf_counter()
         if not self.context.ok():
             return
-        now_ns = self.ticker.now_ns()
+        now_ns = self.ticker.tick_ns
         t0, c0 = time.perf_counter(), time.thread_time()
         step = self.stage.tick(now_ns * 1e-9)
         if step is None:

@@ -222,7 +222,7 @@ class PSMNode(Node):
     def _on_tick(self) -> None:
         """Tick the stage at the node clock's now and publish all outputs."""
         start = time.perf_counter()
-        stamp_ns = self.ticker.now_ns()
+        stamp_ns = self.ticker.tick_ns
         out = self.core.tick(stamp_ns * 1e-9)
         msgs = self._msgs
         msgs.fill(out.edge_activations, out.edge_phases, out.edge_phase_velocities,

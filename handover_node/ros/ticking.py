@@ -11,7 +11,9 @@ runs at once, in the same executor callback, without the extra wake-up.
 
 A ticker on simulated time can also *wait for its inputs* (``wait_for_inputs=True``): a due tick
 is held until the node calls :meth:`Ticker.inputs_ready` (the inputs of that instant have
-arrived) or, at the latest, until the next clock step, where it runs late. Two nodes ticking on
+arrived) or, at the latest, until the next clock step, where it runs late, for the instant it was
+due (:attr:`Ticker.tick_ns`: a late tick is stamped with its own time, never with the next
+tick's). Two nodes ticking on
 the same ``/clock`` then form a pipeline that takes one step, not two: the controller's tick at
 ``t`` uses the activations that psm_node computed at ``t``, as in the lock-step runner, instead
 of racing them and using those of ``t - period``.
@@ -108,6 +110,7 @@ class Ticker:
         self.wait_for_inputs = bool(wait_for_inputs) and self.sim_time
         self._held = False
         self._ready = False
+        self._due_ns: int | None = None
         #: ticks that ran on their inputs / late at the next clock step (wait_for_inputs)
         self.on_inputs = 0
         self.late = 0
@@ -132,6 +135,7 @@ class Ticker:
             self._run()
         if not self.grid.due(now_ns):
             return
+        self._due_ns = now_ns
         if self.wait_for_inputs and not self._ready:
             self._held = True
         else:
@@ -141,6 +145,17 @@ class Ticker:
 
     def now_ns(self) -> int:
         """Return the node clock's now (ns), cheaply (see :class:`NodeTime`)."""
+        return self.time.now_ns()
+
+    @property
+    def tick_ns(self) -> int:
+        """Return the instant (ns) of the tick that runs now: the clock time it fell due at.
+
+        A tick held for its inputs that runs late, at the next clock step, is due at the step
+        before; on wall time (and outside a tick on simulated time) this is the clock's now.
+        """
+        if self.sim_time and self._due_ns is not None:
+            return self._due_ns
         return self.time.now_ns()
 
     def inputs_ready(self) -> None:

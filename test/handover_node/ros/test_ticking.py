@@ -138,6 +138,9 @@ def test_ticker_is_a_timer_on_wall_time(ros):
 
 def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
     node, source, pub, ticks, ticker = _sim_time_rig('ticker_wait_test', wait_for_inputs=True)
+    stamps = []     # the instant each tick is for (what the nodes stamp their outputs with)
+    ticker._callback = lambda: (ticks.append(node.get_clock().now().nanoseconds),
+                                stamps.append(ticker.tick_ns))
     executor = EventsExecutor()
     executor.add_node(node)
 
@@ -163,6 +166,8 @@ def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
         assert ticks[2] == 52 * MS and ticker.late == 1 and ticker.on_inputs == 2
         ticker.inputs_ready()                   # the 52 ms tick, held in turn, runs on inputs
         assert ticks[3:] == [52 * MS] and ticker.on_inputs == 3
+        # the late tick is for the instant it fell due at: one tick per stamp, none twice
+        assert stamps == [40 * MS, 44 * MS, 48 * MS, 52 * MS]
     finally:
         executor.shutdown()
         node.destroy_node()
