@@ -59,13 +59,21 @@ motion:
     follow_min_extension: 0.9
     follow_readiness_drop: 0.02
     max_speed: 0.3       # m/s, the offer goal moves towards the perceived hand at most this fast
+                         # (from the default offer pose on the first solve)
+    # Who picks the location: a hand offered once the arm has gone lead_progress of the way to
+    # that offer finds the robot leading: the offer holds for the hand to come, while the hand is
+    # within lead_radius of it and for at most lead_patience; otherwise the offer follows the hand.
+    lead_progress: 0.5
+    lead_radius: 0.2     # m
+    lead_patience: 3.0   # s
   gripper:
     open: 0.04           # m per finger
     closed: 0.0
     rate: 0.1            # m/s per finger
     # Release interlock: with an object between the fingers (held open > grasp_detect wider than
     # commanded) the gripper opens only with a perceived hand within release_radius of the TCP.
-    release_radius: 0.10 # m (the TCP is 5 cm above the hand at the handover)
+    release_radius: 0.07 # m (the TCP is 5 cm above the hand at the handover; inside the
+                         # simulator's 0.08 m transfer radius, so a release never drops)
     grasp_detect: 0.005  # m
   limits:
     position_margin: 0.05   # rad inside Franka's limits

@@ -17,8 +17,9 @@ the PSM's dominant state, each after its ``reaction_time``, and decides with its
    (``yield_belief``), at most twice, and with probability ``change_of_mind`` once of its own
    accord; each change starts the observer anew. Once the gripper has stopped within
    ``meet_distance`` of the offered hand (it is presented), the hand moves to meet it (under
-   the object it holds), at the speed of a reach. It stops deciding once it sees the robot
-   release (an ``offer_* -> home``).
+   the object it holds), at the speed of a reach; once there it stays, also while the gripper
+   opens and leaves (it has the object). It stops deciding once it sees the robot release (an
+   ``offer_* -> home``).
 
 Hands move with minimum-jerk profiles of ``motion_time`` from where they are. The decisions,
 with their times, are kept in :attr:`ReactivePerson.decisions`. The person is deterministic for
@@ -47,6 +48,8 @@ PALM_BELOW_GRIPPER = 0.05
 _MAX_YIELDS = 2
 #: m/s: a gripper slower than this is presented, still, and the hand may move to meet it
 _STILL = 0.05
+#: m: a hand this close to where it meets the gripper has met it (and stays)
+_MET = 0.005
 #: s: a change of mind comes this long after the hand is out (uniform in the interval)
 _CHANGE_DELAY = (0.5, 2.0)
 
@@ -121,6 +124,8 @@ class ReactivePerson(PersonPlayer):
         self._change_delay = delay if changes else None
         self._moves = {hand: _Move(0.0, 0.0, 0.0, p.motion_time) for hand in HANDS}
         self._meet = {hand: np.zeros(3) for hand in HANDS}
+        #: the hand that has met the gripper (it stays there), or None
+        self.met: Optional[str] = None
         self._seen: Deque[Tuple[float, str, object]] = collections.deque()
         self.observer = GoalObserver(HANDS, p.rationality)
         self.tcp: Optional[np.ndarray] = None
@@ -234,6 +239,7 @@ class ReactivePerson(PersonPlayer):
         for side, target in ((hand, self.profile.reach), (_other(hand), 0.0)):
             self._moves[side] = _Move(t, self._moves[side].at(t), target, duration)
         self._meet[_other(hand)] = np.zeros(3)
+        self.met = None
         self.choice = hand
         self.offered_at = t
         self.decisions.append(Decision(t, hand, reason))
@@ -245,6 +251,8 @@ class ReactivePerson(PersonPlayer):
         hand, p = self.choice, self.profile
         if hand is None or self.tcp is None or self._last_t is None or p.meet_distance <= 0.0:
             return
+        if self.met == hand:
+            return  # it has met the gripper: it stays, whatever the gripper does now
         if t < self.offered_at + p.motion_time:
             return  # still moving out
         nominal = poses_of(self.state_at(t))[2 if hand == 'left' else 3]
@@ -258,6 +266,9 @@ class ReactivePerson(PersonPlayer):
         if size > most > 0.0:
             step *= most / size
         self._meet[hand] = self._meet[hand] + step
+        if float(np.linalg.norm(wanted)) > 0.0 and \
+                float(np.linalg.norm(wanted - self._meet[hand])) <= _MET:
+            self.met = hand
 
 
 def _other(hand: str) -> str:

@@ -14,6 +14,7 @@ torso).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import pathlib
 import types
@@ -249,6 +250,12 @@ class Scenario:
         values.flags.writeable = False
         object.__setattr__(self, '_times', times)
         object.__setattr__(self, '_values', values)
+
+    def __reduce__(self):
+        """Pickle by the fields (``expect`` a plain dict), for parallel jobs; validates again."""
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        fields['expect'] = dict(self.expect)
+        return functools.partial(Scenario, **fields), ()
 
     @property
     def outcome(self) -> Optional[str]:

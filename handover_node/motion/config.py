@@ -190,9 +190,18 @@ class HandConfig:
     called off never chases a hand that is being pulled back or swept aside by a turning torso.
     ``follow_min_extension`` 0 and ``follow_readiness_drop`` 1 follow the hand always.
     ``max_speed`` (m/s): the goal moves towards the perceived hand at most this
-    fast (0: jumps), so a hand swept aside by a turning torso in the moment before the readiness
-    cue drops, or a perception glitch, moves the goal by centimetres, while a person adjusting
-    their hand is followed.
+    fast (0: jumps), from the default offer pose on the first solve, so a hand swept aside by a
+    turning torso in the moment before the readiness cue drops, or a perception glitch, moves
+    the goal by centimetres, while a person adjusting their hand is followed.
+
+    Who picks the handover location: when the person offers a hand, the arm may already be on
+    its way to that offer (a robot that leads). If it has gone at least ``lead_progress`` of the
+    way (the offer state's activation plus activation × phase of the reaches into it), its
+    offer goal *leads*: it holds where it is for the person's hand to come, while the hand is
+    within ``lead_radius`` (m) of the handover point of that goal and for at most
+    ``lead_patience`` (s); after that, or for a hand further away, the goal follows the hand.
+    A robot that had not gone that far follows the hand at once. ``lead_patience`` 0 never
+    leads.
     """
 
     tcp_offset: float = 0.05
@@ -202,6 +211,9 @@ class HandConfig:
     follow_min_extension: float = 0.9
     follow_readiness_drop: float = 0.02
     max_speed: float = 0.3
+    lead_progress: float = 0.5
+    lead_radius: float = 0.2
+    lead_patience: float = 3.0
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -212,9 +224,14 @@ class HandConfig:
         _positive('hand.via_std', self.via_std)
         if not (0.0 <= self.max_speed <= 10.0):
             raise ConfigError(f'hand.max_speed must be in [0, 10] m/s, got {self.max_speed}')
-        for f in ('follow_min_extension', 'follow_readiness_drop'):
+        for f in ('follow_min_extension', 'follow_readiness_drop', 'lead_progress'):
             if not (0.0 <= getattr(self, f) <= 1.0):
                 raise ConfigError(f'hand.{f} must be in [0, 1], got {getattr(self, f)}')
+        if not (0.0 <= self.lead_radius <= 1.0):
+            raise ConfigError(f'hand.lead_radius must be in [0, 1] m, got {self.lead_radius}')
+        if not (0.0 <= self.lead_patience <= 60.0):
+            raise ConfigError(f'hand.lead_patience must be in [0, 60] s, got '
+                              f'{self.lead_patience}')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,12 +242,17 @@ class GripperConfig:
     ``grasp_detect`` (m; something is between them), the gripper opens only with a perceived hand
     within ``release_radius`` (m) of the TCP. A hand pulled back or swept away during the release
     then leaves the object in the gripper instead of dropping it. ``release_radius`` 0 disables it.
+    The object counts as held until the command is ``grasp_detect`` wider than the opening the
+    object held the fingers at: the fingers have then let go of it. A new grasp is detected only
+    while the gripper closes or is closed (its command not rising, and below ``open`` less
+    ``grasp_detect``): fingers of an opening or open gripper pushed apart by the object the
+    hand carries away are no grasp.
     """
 
     open: float = GRIPPER_MAX_OPENING
     closed: float = 0.0
     rate: float = 0.1
-    release_radius: float = 0.1
+    release_radius: float = 0.07
     grasp_detect: float = 0.005
 
     def __post_init__(self) -> None:

@@ -5,7 +5,9 @@ their phase) are mixed by the normalised activations (see :mod:`handover_node.mo
 the result is clipped into the joint limits and tracked by the jerk-limited :class:`LimitFilter`.
 The offer states follow the perceived hands: their goal and the ProMPs into (phase 1) and out
 of (phase 0) them are conditioned on the IK of ``hand + (0, 0, tcp_offset)``, gripper pointing
-down. No ROS.
+down (on the default offer pose while no hand is perceived). A robot that has gone far enough to
+an offer before the person's hand comes out leads: that offer holds for the hand to come
+(``HandConfig``). No ROS.
 """
 
 from __future__ import annotations
@@ -73,6 +75,9 @@ class _Hand:
     settled: bool = True
     offered: bool = True                    # the person offers this hand (cues), or no cues yet
     ready_peak: float = 0.0                 # highest readiness since the hand came out
+    default_point: np.ndarray | None = None  # the hand position the default offer pose is for
+    came_out: bool = False                  # offered since the last tick (the lead is decided)
+    lead_until: float = -np.inf             # controller time (s) the offer leads until
 
 
 #: m: an opening the interlock holds back counts as a refused release from this size on, and
@@ -122,11 +127,13 @@ class HandoverController:
         self._prims: dict[str, ProMP] = dict(self.library.primitives)
         self._goals = {s: self.library.state_goals[s].copy() for s in self.states}
         self._hands: dict[str, _Hand] = {}
+        offset = np.array([0.0, 0.0, config.hand.tcp_offset])
         for s in self.states:
             spec = config.states[s]
             if spec.hand is not None:
                 q0 = self._goals[s].copy()
-                self._hands[spec.hand] = _Hand(s, spec.hand, q0, q0.copy())
+                point = self.kin.fk(q0)[0] - offset
+                self._hands[spec.hand] = _Hand(s, spec.hand, q0, q0.copy(), default_point=point)
         self.dt = 1.0 / config.command_rate
         limits = JointLimits.franka(config.limits)
         self.filter = LimitFilter(limits, self.dt, config.limits)
@@ -137,10 +144,21 @@ class HandoverController:
         self._regularised = mc.method == 'regularised'
         self._via_var = config.hand.via_std ** 2
         self._pending: dict[str, tuple[float, np.ndarray, bool]] = {}
+        self._reach_cells: dict[str, list[tuple[int, int]]] = {
+            h.state: [(j, i) for _, j, i in self._edges if self.states[j] == h.state]
+            for h in self._hands.values()}
+        # the primitives into and out of every offer start conditioned on its default pose: a
+        # release from an offer that waits there must start where the arm is
+        for hand in self._hands.values():
+            self._apply_hand(hand, hand.default_q)
+        while self._pending:
+            self._run_pending()
         self._time = 0.0
         self._gripper = config.gripper.open
         self._gripper_measured: float | None = None
         self._object = False        # an object was detected between the fingers, not released
+        self._object_opening = 0.0  # m: the opening the object last held the fingers at
+        self._gripper_before = self._gripper  # the command of the tick before (m)
         self.release_blocked = 0    # ticks the release interlock kept the gripper from opening
         #: the last tick's gripper command asked to open (by more than RELEASE_REQUEST_MIN), the
         #: object still held the fingers apart, and the release interlock held the gripper
@@ -159,6 +177,7 @@ class HandoverController:
         if not np.isfinite(g):
             g = self.config.gripper.open
         self._gripper = min(max(g, 0.0), GRIPPER_MAX_OPENING)
+        self._gripper_before = self._gripper
 
     def set_hand_positions(self, left: np.ndarray | None = None,
                            right: np.ndarray | None = None) -> None:
@@ -191,11 +210,14 @@ class HandoverController:
             if not (math.isfinite(ext) and math.isfinite(ready)):
                 raise ValueError(f'cues: expected finite readiness and extension_{side}, got '
                                  f'{ready!r}, {ext!r}')
+            was = hand.offered
             if ext >= hc.follow_min_extension:
                 hand.ready_peak = max(hand.ready_peak, ready)
                 hand.offered = ready >= hand.ready_peak - hc.follow_readiness_drop
             else:
                 hand.ready_peak, hand.offered = 0.0, False
+            if hand.offered and not was:
+                hand.came_out = True
 
     def set_measured_gripper(self, opening: float | None) -> None:
         """Set the measured finger opening (m per finger; None: unknown, interlock off)."""
@@ -211,12 +233,18 @@ class HandoverController:
 
     def _update_object(self) -> None:
         m, gc = self._gripper_measured, self.config.gripper
+        cmd, rising = self._gripper, self._gripper > self._gripper_before
+        self._gripper_before = cmd
         if m is None:
             self._object = False
-        elif m > self._gripper + gc.grasp_detect:
+        elif m > cmd + gc.grasp_detect and (self._object or (
+                not rising and cmd < gc.open - gc.grasp_detect)):
+            # held apart: an object in the fingers, or one they are closing on (an opening
+            # gripper grasps nothing: fingers pushed apart then are the hand taking the object)
             self._object = True
-        elif self._gripper >= gc.open - 1e-6:
-            self._object = False
+            self._object_opening = m
+        elif cmd >= min(self._object_opening + gc.grasp_detect, gc.open - 1e-6):
+            self._object = False  # the fingers have let go of it (see GripperConfig)
 
     def _hand_distance(self, tcp: np.ndarray) -> float | None:
         """Return the distance (m) from ``tcp`` to the nearest perceived hand (None: none)."""
@@ -253,32 +281,64 @@ class HandoverController:
         return {s: h.status for s, h in self._hands.items()}
 
     # ------------------------------------------------------------------ hands
+    def _progress(self, lam: np.ndarray, phi: np.ndarray, state: str) -> float:
+        """Return how far the arm has gone to ``state``: Λ of it plus Λ·Φ of the edges into it."""
+        i = self.states.index(state)
+        gone = float(lam[i, i])
+        for j, k in self._reach_cells[state]:
+            gone += float(lam[j, k]) * min(max(float(phi[j, k]), 0.0), 1.0)
+        return gone
+
+    def _decide_leads(self, lam: np.ndarray, phi: np.ndarray) -> None:
+        """For a hand just offered: lead (hold the offer) if the arm had gone far enough to it."""
+        hc = self.config.hand
+        for hand in self._hands.values():
+            if hand.came_out:
+                hand.came_out = False
+                if hc.lead_patience > 0.0 and \
+                        self._progress(lam, phi, hand.state) >= hc.lead_progress:
+                    hand.lead_until = self._time + hc.lead_patience
+
+    def _leads(self, hand: _Hand) -> bool:
+        """Return whether ``hand``'s offer holds for the person's hand to come (HandConfig)."""
+        if self._time >= hand.lead_until or hand.position is None:
+            return False
+        point = hand.default_point if hand.solved_at is None else hand.solved_at
+        if float(np.linalg.norm(hand.position - point)) > self.config.hand.lead_radius:
+            hand.lead_until = -np.inf  # the hand is elsewhere: follow it from now on
+            return False
+        return True
+
     def _update_hands(self) -> None:
         hc = self.config.hand
         for hand in self._hands.values():
             if hand.position is None:
                 if hand.solved_at is not None:
                     hand.solved_at, hand.status = None, 'default'
-                    self._apply_hand(hand, hand.default_q, conditioned=False)
+                    self._apply_hand(hand, hand.default_q)
                 continue
             if hand.solved_at is not None and hand.settled and \
                     np.linalg.norm(hand.position - hand.solved_at) <= hc.min_move:
                 continue
             if not hand.offered and hand.settled:
                 continue  # hold the goal where the hand was last offered (or the default)
+            if hand.settled and self._leads(hand):
+                continue  # the robot leads: its offer waits for the hand to come
             if self._time - hand.last_time < hc.min_interval:
                 continue
             goal = hand.position
-            if hand.solved_at is not None and hc.max_speed > 0.0:
-                # the goal moves towards the hand at most max_speed (see HandConfig)
-                delta = goal - hand.solved_at
+            start = hand.default_point if hand.solved_at is None else hand.solved_at
+            if hc.max_speed > 0.0:
+                # the goal moves towards the hand at most max_speed (see HandConfig), from the
+                # default offer pose on the first solve
+                delta = goal - start
                 dist = float(np.linalg.norm(delta))
                 # (time since the last solve, at most one solve interval: a goal that rested or
                 # was held for a while must not jump when the hand starts to move)
                 step = hc.max_speed * min(self._time - hand.last_time,
                                           max(hc.min_interval, self.dt))
                 if dist > step:
-                    goal = hand.solved_at + delta * (step / dist)
+                    goal = start + delta * (step / dist)
             target = goal + np.array([0.0, 0.0, hc.tcp_offset])
             # Continue an unsettled solve from where it stopped; otherwise seed from the default
             # offer pose: chaining seeds through far (unreachable) hand positions drifted into
@@ -290,9 +350,9 @@ class HandoverController:
             hand.solved_at, hand.last_time = goal.copy(), self._time
             hand.settled = res.status is not IKStatus.FAILED
             hand.status = res.status.value
-            self._apply_hand(hand, res.q, conditioned=True)
+            self._apply_hand(hand, res.q)
 
-    def _apply_hand(self, hand: _Hand, q: np.ndarray, conditioned: bool) -> None:
+    def _apply_hand(self, hand: _Hand, q: np.ndarray) -> None:
         """Move the offer goal now; queue the re-conditioning of the ProMPs into/out of it.
 
         One conditioning runs per tick (amortised after the IK tick); a newer request for the
@@ -300,20 +360,18 @@ class HandoverController:
         """
         hand.q = q.copy()
         self._goals[hand.state] = q.copy()
-        for name, _, _ in self._edges:
-            src, dst = name.split('->')
-            if dst == hand.state:
-                self._pending[name] = (1.0, q.copy(), conditioned)
-            elif src == hand.state:
-                self._pending[name] = (0.0, q.copy(), conditioned)
+        for name, j, i in self._edges:
+            if self.states[j] == hand.state:
+                self._pending[name] = (1.0, q.copy())
+            elif self.states[i] == hand.state:
+                self._pending[name] = (0.0, q.copy())
 
     def _run_pending(self) -> None:
         if not self._pending:
             return
         name = next(iter(self._pending))
-        z, q, conditioned = self._pending.pop(name)
-        base = self.library.primitives[name]
-        self._prims[name] = base.condition(z, q, self._via_var) if conditioned else base
+        z, q = self._pending.pop(name)
+        self._prims[name] = self.library.primitives[name].condition(z, q, self._via_var)
 
     # ------------------------------------------------------------------ ticks
     def _check_matrix(self, m: np.ndarray | None, name: str) -> np.ndarray | None:
@@ -347,6 +405,7 @@ class HandoverController:
         if dphi is not None and not np.all(np.isfinite(dphi)):
             dphi = None
         self._time += self.dt
+        self._decide_leads(lam, phi)
         if self._pending:
             self._run_pending()
         else:

@@ -1,6 +1,7 @@
 """Scenario files: the schema errors name field and value; the committed suite is valid."""
 
 import math
+import pickle
 
 import pytest
 import yaml
@@ -132,6 +133,18 @@ def test_suite_is_complete_and_valid():
             assert max(ext) == 1.0, name
             assert getattr(person_state(s, s.duration), expected) == 1.0, name
         assert s.timeline[-1].t <= s.duration - 5.0, name
+
+
+def test_every_shipped_scenario_pickles_for_parallel_jobs():
+    """Scenarios cross process boundaries (``--jobs``): a pickle round trip gives an equal one."""
+    paths = sorted(SUITE.glob('*.yaml')) + sorted((SUITE / 'reactive').glob('*.yaml'))
+    assert len(paths) > len(REQUIRED)
+    for path in paths:
+        s = load_scenario(path)
+        back = pickle.loads(pickle.dumps(s))
+        assert back == s and dict(back.expect) == dict(s.expect), path.name
+        with pytest.raises(TypeError):
+            back.expect['outcome'] = 'left'     # still read-only
 
 
 def test_suite_semantics():

@@ -160,6 +160,27 @@ def test_the_hand_meets_a_gripper_that_comes_near():
     np.testing.assert_allclose(right, gripper - np.array([0.0, 0.0, 0.05]), atol=1e-6)
 
 
+def test_a_hand_that_met_the_gripper_stays_while_the_gripper_releases_and_leaves():
+    """A hand under the gripper has the object: it does not follow the gripper back."""
+    person = ReactivePerson(_scenario(role='leader', preference='right', meet_distance=0.2))
+    goal = person.goals(0.0)['right']
+    gripper = goal + np.array([-0.12, 0.0, 0.0])
+    leaving = gripper + np.array([-0.3, 0.0, 0.1])
+    for k in range(int(9.0 * RATE)):
+        t = k / RATE
+        t_ns = int(round(t * 1e9))
+        if t >= HOLD_AT:
+            person.see_state('holding' if t < 6.5 else 'offer_right->home', t_ns)
+        s = min(max((t - 6.5) / 1.0, 0.0), 1.0)      # from 6.5 s the gripper goes back
+        person.see_tcp(START if t < 3.0 else gripper + s * (leaving - gripper), t_ns)
+        person.sample(t_ns)
+        if abs(t - 6.4) < 0.5 / RATE:
+            met = person.true_poses(t)[3]
+    assert person.met == 'right'
+    np.testing.assert_allclose(met, gripper - np.array([0.0, 0.0, 0.05]), atol=1e-6)
+    np.testing.assert_allclose(person.true_poses(9.0)[3], met, atol=1e-9)
+
+
 def test_restart_forgets_what_was_seen_and_decided():
     """A clock that jumps back starts the person over: hands down, nothing decided."""
     person = ReactivePerson(_scenario(role='leader', preference='left'), start_ns=0)

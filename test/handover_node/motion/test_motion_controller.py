@@ -356,13 +356,155 @@ def test_a_release_radius_of_zero_turns_the_interlock_off(config, library):
 
 
 def test_fingers_that_follow_their_command_hold_no_object(config, library):
-    """Only fingers held more than grasp_detect wider than commanded hold the object."""
+    """Only fingers held more than grasp_detect wider than a closing command hold the object."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
     lam = np.zeros((n, n))
-    lam[0, 0] = 1.0
+    lam[HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('holding')] = 1.0
+    for _ in range(150):                     # the gripper closes (0.4 s at its rate)
+        c.tick(lam, np.zeros((n, n)))
     detect = config.gripper.grasp_detect
     for extra, holding in ((0.0, False), (0.5 * detect, False), (2.0 * detect, True)):
         c.set_measured_gripper(c.tick(lam, np.zeros((n, n))).gripper + extra)
         c.tick(lam, np.zeros((n, n)))
         assert c.holding_object == holding, extra
+
+
+def test_fingers_pushed_apart_while_the_gripper_opens_or_is_open_are_no_grasp(config, library):
+    """An opening or open gripper grasps nothing: the hand carrying the object away pushes it."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    lam[0, 0] = 1.0                          # home: the gripper open
+    push = 2.0 * config.gripper.grasp_detect
+    for _ in range(3):
+        c.set_measured_gripper(c.tick(lam, np.zeros((n, n))).gripper + push)
+        assert not c.holding_object
+    c.reset(Q_HOME, gripper=0.01)            # opening from 0.01 m
+    c.set_measured_gripper(0.01)
+    for _ in range(20):
+        out = c.tick(lam, np.zeros((n, n)))
+        c.set_measured_gripper(out.gripper + push)
+        assert not c.holding_object, out.gripper
+
+
+OFFER_CUES = {'readiness': 1.0, 'extension_left': 1.0, 'extension_right': 0.0}
+NO_HAND_CUES = {'readiness': 1.0, 'extension_left': 0.0, 'extension_right': 0.0}
+
+
+def _default_point(c):
+    """Return the hand position the default left offer pose is for."""
+    return c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, c.config.hand.tcp_offset]
+
+
+def _offer_run(c, hand_out_at, hand, until):
+    """Run the left-offer sweep, the left hand out from ``hand_out_at``; return goals by t."""
+    goals = {}
+    for t, lam, phi, dphi in handover_sweep(side='left'):
+        if t > until:
+            break
+        out = t >= hand_out_at
+        c.set_cues(OFFER_CUES if out else NO_HAND_CUES)
+        c.set_hand_positions(left=hand if out else None, right=None)
+        c.tick(lam, phi, dphi)
+        goals[round(t, 3)] = c.offer_joints['left']
+    return goals
+
+
+def test_a_robot_half_way_to_the_offer_leads_and_its_offer_waits_for_the_hand(config, library):
+    """A hand offered once the arm is past lead_progress of its reach: the offer goal holds."""
+    c = make(config, library)
+    default_q = c.offer_joints['left']
+    hand = _default_point(c) + np.array([0.0, 0.08, -0.05])   # within lead_radius
+    goals = _offer_run(c, 8.0, hand, 9.9)      # the reach is ~0.8 of the way at 8 s
+    for t in (8.0, 8.5, 9.0, 9.9):
+        np.testing.assert_array_equal(goals[t], default_q)
+
+
+def test_a_robot_that_had_not_gone_far_follows_the_hand(config, library):
+    """A hand offered while the arm still holds the object near: the offer goal goes to it."""
+    c = make(config, library)
+    default_q = c.offer_joints['left']
+    hand = _default_point(c) + np.array([0.0, 0.08, -0.05])
+    goals = _offer_run(c, 5.2, hand, 9.9)
+    tcp = c.kin.fk(goals[9.9])[0]
+    assert np.max(np.abs(goals[9.9] - default_q)) > 0.02
+    assert np.linalg.norm(tcp - hand - [0.0, 0.0, config.hand.tcp_offset]) < 0.01
+
+
+def test_a_lead_ends_for_a_hand_further_than_lead_radius_or_after_lead_patience(config, library):
+    """The robot leads only for a hand near its offer, and only for lead_patience."""
+    c = make(config, library)
+    far = _default_point(c) + np.array([0.0, 0.25, 0.0])     # beyond lead_radius 0.2 m
+    default_q = c.offer_joints['left']
+    goals = _offer_run(c, 8.0, far, 9.9)
+    assert np.max(np.abs(goals[8.5] - default_q)) > 0.01
+    short = dataclasses.replace(config, hand=dataclasses.replace(config.hand,
+                                                                 lead_patience=0.5))
+    c = make(short, library)
+    near = _default_point(c) + np.array([0.0, 0.08, -0.05])
+    goals = _offer_run(c, 8.0, near, 9.9)
+    np.testing.assert_array_equal(goals[8.4], default_q)      # leads for 0.5 s ...
+    assert np.max(np.abs(goals[9.9] - default_q)) > 0.02      # ... then follows the hand
+    never = dataclasses.replace(config, hand=dataclasses.replace(config.hand,
+                                                                 lead_patience=0.0))
+    c = make(never, library)
+    goals = _offer_run(c, 8.0, near, 8.5)
+    assert np.max(np.abs(goals[8.5] - default_q)) > 0.01      # lead_patience 0: never leads
+
+
+def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, library):
+    """The first solves move the offer's handover point from the default at most max_speed."""
+    c = make(config, library)
+    start = _default_point(c)
+    hand = start + np.array([0.0, 0.2, -0.05])
+    hc = config.hand
+    points = []
+    for t, lam, phi, dphi in list(handover_sweep(side='left'))[:1400]:
+        c.set_cues(OFFER_CUES)
+        c.set_hand_positions(left=hand, right=None)
+        c.tick(lam, phi, dphi)
+        points.append(c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, hc.tcp_offset])
+    points = np.array(points)
+    steps = np.linalg.norm(np.diff(np.vstack([start, points]), axis=0), axis=1)
+    # IK converges to 1 mm; every solve moves the point by at most one interval at max_speed
+    assert steps.max() <= hc.max_speed * max(hc.min_interval, DT) + 2e-3, steps.max()
+    assert np.linalg.norm(points[-1] - hand) < 0.01
+
+
+def test_a_release_from_the_default_offer_starts_where_the_arm_waits(config, library):
+    """With no hand perceived the primitives into and out of an offer meet its default pose.
+
+    The demonstrations' mean ends centimetres away from the default offer pose: a release from
+    an offer that waits there unconditioned would lift the arm away from the hand as it opens.
+    """
+    c = make(config, library)
+    goal = c.offer_joints['left']
+    n = len(HANDOVER_STATES)
+    home, offer = HANDOVER_STATES.index('home'), HANDOVER_STATES.index('offer_left')
+    holding = HANDOVER_STATES.index('holding')
+    for (j, i), z in (((home, offer), 0.0), ((offer, holding), 1.0)):
+        lam, phi = np.zeros((n, n)), np.zeros((n, n))
+        lam[j, i], phi[j, i] = 1.0, z
+        np.testing.assert_allclose(c.tick(lam, phi).mixed_mean, goal, atol=1e-3)
+
+
+def test_the_interlock_lets_go_once_the_fingers_are_wider_than_the_object(config, library):
+    """The object counts as held until the command is grasp_detect wider than its opening."""
+    c = make(config, library)
+    width = 0.025
+    rows = _release_run(c, np.array([0.60, -0.20, 0.40]))
+    assert rows[-1][2] == pytest.approx(config.gripper.open, abs=5e-4)
+    c = make(config, library)
+    cmd, held = config.gripper.open, []
+    for t, lam, phi, dphi in handover_sweep(side='left'):
+        c.set_hand_positions(left=np.array([0.60, -0.20, 0.40]), right=None)
+        c.set_measured_gripper(max(cmd, width) if t > 4.0 else cmd)
+        out = c.tick(lam, phi, dphi)
+        cmd = out.gripper
+        if t > 10.0:    # the release
+            held.append((cmd, c.holding_object))
+    let_go = [g for g, h in held if not h and g > width]
+    assert let_go and min(let_go) <= width + config.gripper.grasp_detect + 1e-3
+    assert min(let_go) < config.gripper.open - 5e-3     # before the gripper is fully open
+    assert all(h for g, h in held if g < width + config.gripper.grasp_detect - 1e-3)

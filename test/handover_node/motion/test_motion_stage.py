@@ -281,7 +281,7 @@ def test_a_hand_from_before_the_clock_went_back_never_overrides_a_newer_one(libr
     stage.receive_hand('left', np.array([3.0, 3.0, 3.0]), last)  # out of reach
     run(stage, 1.0, 1, psm=hold)  # the clock went back
     stage.receive_hand('left', np.array([0.55, 0.25, 0.35]), 1.0)
-    run(stage, 1.0 + DT, 100, psm=hold)
+    run(stage, 1.0 + DT, 500, psm=hold)  # 2 s: the goal has come from the default offer
     assert stage.core.hand_status['left'] == 'converged'
     goal = stage.core.offer_joints['left']
     run(stage, last + DT, 50, psm=hold)
