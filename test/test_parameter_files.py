@@ -46,3 +46,15 @@ def test_spec_checks_name_the_parameter() -> None:
     assert spec['rate'].check(250) == ''  # an integer for a float (launch writes 250)
     assert 'expected one of psm, fsm' in spec['behaviour'].check('random')
     assert 'expected bool' in {s.name: s for s in BRIDGE_SPECS}['lockstep'].check(1)
+
+
+def test_the_release_interlock_radius_lies_inside_the_simulated_transfer_radius() -> None:
+    """A release the interlock allows hands over: its radius is inside the simulator's transfer.
+
+    With a larger radius a hand 7-8 cm away lets the gripper open, and the simulator, which
+    hands the object over only within its ``handover_radius``, drops it.
+    """
+    from handover_node.motion.config import MotionConfig
+    from sim_bridge.physics import SimConfig
+    gripper = MotionConfig.from_yaml().gripper
+    assert 0.0 < gripper.release_radius < SimConfig().handover_radius

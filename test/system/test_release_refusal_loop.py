@@ -152,9 +152,10 @@ class Robot:
 def loop(tmp_path):
     """Start psm_node, the controller (release radius RELEASE_RADIUS), the person and robot."""
     motion = (REPO / 'config' / 'motion.yaml').read_text()
-    assert 'release_radius: 0.10' in motion
+    shipped = 'release_radius: 0.07'
+    assert shipped in motion
     config = tmp_path / 'motion.yaml'
-    config.write_text(motion.replace('release_radius: 0.10', f'release_radius: {RELEASE_RADIUS}'))
+    config.write_text(motion.replace(shipped, f'release_radius: {RELEASE_RADIUS}'))
     procs = [start_psm_node('gains.b_start:=0.1', 'gains.b_grasp:=0.01')]
     procs.append(start_controller_node('--params-file',
                                        str(REPO / 'config' / 'handover_controller.yaml'),
