@@ -13,7 +13,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from handover_node.decision.cues import MAX_COORDINATE
-from handover_node.robot import GRIPPER_MAX_OPENING, V_MAX
+from handover_node.robot import BASE_FRAME, GRIPPER_MAX_OPENING, V_MAX
 from sim_bridge.physics import HandoverSim, SimConfig, check_vector, steps_per_period
 
 #: m: a gripper command up to this far outside [0, GRIPPER_MAX_OPENING] is clamped (rounding);
@@ -283,14 +283,20 @@ class BridgeCore:
         return True
 
     def receive_human(self, part: str, pos: Sequence[float],
-                      quat_xyzw: Optional[Sequence[float]], stamp: float) -> bool:
+                      quat_xyzw: Optional[Sequence[float]], stamp: float,
+                      frame_id: str = BASE_FRAME) -> bool:
         """Take a pose of the person stamped ``stamp`` (s); False if rejected (counted).
 
         It moves the simulated person from the first period that starts after its stamp, so
         that a pose published at the instant the physics steps takes effect one period later
         whether it arrives before or after that step (a stamp more than a second ahead of the
-        simulation, or not finite, counts as now).
+        simulation, or not finite, counts as now). A pose in another frame than the world's
+        (``BASE_FRAME``), an empty message's ``''`` among them, is rejected: read as a base-frame
+        position it would carry the person's hand, and an object it holds, to the robot's base.
         """
+        if frame_id != BASE_FRAME:
+            self.stats.rejected_human += 1
+            return False
         try:
             check_vector(pos, 3, f'/human/{part}')
             if quat_xyzw is not None:

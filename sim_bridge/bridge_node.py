@@ -142,9 +142,10 @@ class SimBridgeNode(Node):
 
     def _on_human(self, part: str, msg: PoseStamped) -> None:
         """Move a part of the person."""
-        pos, quat, stamp, _ = messages.pose_to_tuple(msg)
+        pos, quat, stamp, frame_id = messages.pose_to_tuple(msg)
         stamp -= self._clock_offset or 0.0  # to physics time (follow mode: an external clock)
-        if not self.core.receive_human(part, pos, quat if part == 'torso' else None, stamp):
+        if not self.core.receive_human(part, pos, quat if part == 'torso' else None, stamp,
+                                       frame_id):
             self.get_logger().warn(f'/human/{part} rejected', throttle_duration_sec=2.0)
 
     def _on_clock(self, msg: Clock) -> None:

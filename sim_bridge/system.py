@@ -198,7 +198,8 @@ class HandoverSystem:
             torso, quat, left, right = perceived
             for part, pos in zip(_PARTS, (torso, left, right)):
                 self.decision.receive_pose(part, pos, quat, t, BASE_FRAME, t)
-                self.sim.receive_human(part, pos, quat if part == 'torso' else None, t)
+                self.sim.receive_human(part, pos, quat if part == 'torso' else None, t,
+                                       BASE_FRAME)
             self.motion.receive_hand('left', left, t)
             self.motion.receive_hand('right', right, t)
         if command is None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sim_bridge.bridge_core import BridgeConfig, BridgeCore, Pacer
-from handover_node.robot import Q_HOME
+from handover_node.robot import BASE_FRAME, Q_HOME
 
 pytestmark = pytest.mark.sim
 
@@ -80,6 +80,16 @@ def test_a_person_pose_out_of_range_is_rejected() -> None:
     core = BridgeCore(BridgeConfig())
     assert core.receive_human('left_hand', [1e300, 0.0, 0.9], None, 0.0) is False
     assert core.stats.rejected_human == 1
+
+
+def test_a_person_pose_in_another_frame_is_rejected() -> None:
+    """A pose not in the world's frame (an empty message: frame '') never moves the person."""
+    core = BridgeCore(BridgeConfig())
+    for frame in ('', 'camera_link', 'world '):
+        assert core.receive_human('left_hand', [0.0, 0.0, 0.0], None, 0.0, frame) is False
+    assert core.stats.rejected_human == 3
+    assert core.receive_human('left_hand', [0.5, 0.2, 0.4], None, 0.0, BASE_FRAME) is True
+    assert core.stats.rejected_human == 3
 
 
 def test_config_validation() -> None:
