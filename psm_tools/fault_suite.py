@@ -7,7 +7,7 @@ injected when the handover reaches a moment, read from ``/psm/state``:
 
 - ``before_grasp``: ``home->at_object`` dominant (on the way to the object);
 - ``mid_reach``: 0.3 s after ``holding->offer_left`` becomes dominant;
-- ``at_offer``: ``holding->offer_left`` dominant at a phase of 0.9 or more, or ``offer_left``
+- ``at_offer``: ``holding->offer_left`` dominant at a phase of 0.8 or more, or ``offer_left``
   dominant, whichever is seen first (the object arriving at the hand: with the hand already
   there, the release may follow the reach before ``offer_left`` ever dominates);
 - ``release``: ``offer_left->home`` dominant (the gripper opening at the hand).
@@ -26,12 +26,16 @@ shared-memory path for good, see docs/faults.md).
 
     psm-fault-suite --out results/faults [--faults kill:psm_node fuzz ...]
         [--moments mid_reach ...] [--rtf 0.5] [--transport UDPv4] [--docs docs/faults.md]
+        [--resume]
     psm-fault-suite --join results/faults results/faults-mid --docs docs/faults.md
 
-Writes ``faults.json`` and ``faults.md`` (the table) into ``--out``, the bags and logs beside,
-and the table into the generated ``faults`` block of each ``--docs`` file. ``--join`` runs
-nothing: it makes one table of the ``faults.json`` of earlier passes, each pass's delays against
-its own undisturbed run.
+Writes ``faults.json`` into ``--out`` after every run (``complete`` false until the last), and
+``faults.md`` (the table) at the end, the bags and logs beside, and the table into the generated
+``faults`` block of each ``--docs`` file. A run that fails to run at all (a node that does not
+start) is recorded as such, with the error, and the suite goes on. ``--resume`` keeps the runs
+an interrupted pass of the same ``--out`` and transport has recorded and runs only the rest.
+``--join`` runs nothing: it makes one table of the ``faults.json`` of earlier passes, each
+pass's delays against its own undisturbed run.
 """
 
 from __future__ import annotations
@@ -67,7 +71,7 @@ FAULTS = ([f'kill:{n}' for n in NODES]
 #: moment -> ({dominant name of /psm/state: the least phase that starts it}, delay in sim s)
 MOMENTS = {'before_grasp': ({'home->at_object': 0.0}, 0.0),
            'mid_reach': ({'holding->offer_left': 0.0}, 0.3),
-           'at_offer': ({'holding->offer_left': 0.9, 'offer_left': 0.0}, 0.0),
+           'at_offer': ({'holding->offer_left': 0.8, 'offer_left': 0.0}, 0.0),
            'release': ({'offer_left->home': 0.0}, 0.0)}
 #: simulated seconds the run goes on after the fault ends
 AFTER = 6.0
@@ -311,7 +315,42 @@ def build_parser() -> argparse.ArgumentParser:
                         help="markdown files whose generated 'faults' block gets the table")
     parser.add_argument('--join', nargs='+', metavar='OUT',
                         help='run nothing: one table of these earlier --out folders')
+    parser.add_argument('--resume', action='store_true',
+                        help="keep the runs --out's faults.json has and run only the rest")
     return parser
+
+
+def _save(out: pathlib.Path, transport: str, base: FaultRun, runs: Sequence[FaultRun],
+          complete: bool) -> None:
+    """Write ``faults.json`` (atomically: an interrupted pass keeps the runs it has done)."""
+    path = out / 'faults.json'
+    tmp = path.with_suffix('.json.tmp')
+    tmp.write_text(json.dumps(
+        {'transport': transport, 'baseline_handover_s': base.t_handover,
+         'baseline': dataclasses.asdict(base), 'complete': complete,
+         'runs': [dataclasses.asdict(r) for r in runs]}, indent=1))
+    os.replace(tmp, path)
+
+
+def _load(out: pathlib.Path, transport: str) -> Tuple[Optional[FaultRun], List[FaultRun]]:
+    """Return the undisturbed run and the runs of ``out``'s faults.json (none: None, [])."""
+    path = out / 'faults.json'
+    if not path.exists():
+        return None, []
+    data = json.loads(path.read_text())
+    if data.get('transport') != transport:
+        raise SystemExit(f'--resume: {path} was run on {data.get("transport")}, not {transport}')
+    return FaultRun(**data['baseline']), [FaultRun(**r) for r in data['runs']]
+
+
+def _run_or_record(fault: str, moment: str, out: pathlib.Path, rtf: float,
+                   transport: str) -> FaultRun:
+    """Run one fault; a run that cannot run (RuntimeError, OSError) is recorded, not raised."""
+    try:
+        return run_fault(fault, moment, out, rtf, transport)
+    except (RuntimeError, OSError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else repr(exc)
+        return FaultRun(fault, moment, None, {}, 'not run', None, [], f'run failed: {first}')
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -336,21 +375,27 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     def log(text: str) -> None:
         print(text, file=sys.stderr, flush=True)
-    base = run_fault('none', 'mid_reach', out, args.rtf, args.transport)
-    log(f'[0/{len(plan)}] undisturbed: {base.outcome} at {base.t_handover}')
-    runs = []
-    for k, (fault, moment) in enumerate(plan, 1):
-        run = run_fault(fault, moment, out, args.rtf, args.transport)
+    base, runs = _load(out, args.transport) if args.resume else (None, [])
+    done = {(r.fault, r.moment) for r in runs if not r.note.startswith('run failed')}
+    runs = [r for r in runs if (r.fault, r.moment) in done]
+    if base is None:
+        base = run_fault('none', 'mid_reach', out, args.rtf, args.transport)
+    log(f'[0/{len(plan)}] undisturbed: {base.outcome} at {base.t_handover}'
+        + (f'; {len(done)} runs kept' if done else ''))
+    todo = [(f, m) for f, m in plan if (f, m) not in done]
+    _save(out, args.transport, base, runs, not todo)
+    for k, (fault, moment) in enumerate(todo, 1):
+        run = _run_or_record(fault, moment, out, args.rtf, args.transport)
         runs.append(run)
+        _save(out, args.transport, base, runs, k == len(todo))
         elapsed = time.monotonic() - start
-        eta = elapsed / (k + 1) * (len(plan) - k)
-        bar = '#' * int(30 * k / len(plan))
-        log(f'[{bar:<30}] {k}/{len(plan)} {fault}@{moment}: '
+        eta = elapsed / (k + 1) * (len(todo) - k)
+        bar = '#' * int(30 * k / len(todo))
+        log(f'[{bar:<30}] {k}/{len(todo)} {fault}@{moment}: '
             f'{"held" if run.held else "FAILED"}, {run.outcome} (eta {eta / 60:.0f} min)')
-    (out / 'faults.json').write_text(json.dumps(
-        {'transport': args.transport, 'baseline_handover_s': base.t_handover,
-         'baseline': dataclasses.asdict(base),
-         'runs': [dataclasses.asdict(r) for r in runs]}, indent=1))
+    order = {fm: k for k, fm in enumerate(plan)}
+    runs.sort(key=lambda r: order.get((r.fault, r.moment), len(order)))
+    _save(out, args.transport, base, runs, True)
     text = table(runs, base.t_handover)
     (out / 'faults.md').write_text(text)
     _write_docs(args.docs, text)
