@@ -147,3 +147,121 @@ def test_filter_converges_and_stops(scalar):
     assert np.array_equal(k.g, k.g_target) and np.array_equal(k.b, k.b_target)
     assert_caches_equal(k)
     assert 400 < steps < 1000  # ln(1e10) tau / h = 576 sub-steps, give or take the scale
+
+
+@pytest.mark.parametrize('graph', ['no transitions', 'positive biases', 'negative biases'])
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+def test_caches_equal_direct_formulas_for_every_input_and_bias_sign(graph, kind):
+    """A graph without transitions, biases of one sign only, speed and enslavement: exact caches.
+
+    With the filter on, the inputs are set together (first from the neutral inputs), then each on
+    its own, then together, and filtered.
+    """
+    rng = np.random.default_rng(11)
+    if graph == 'no transitions':
+        g = Graph(['a', 'b', 'c'], [])
+    else:
+        g = Graph(['a', 'b', 'c', 'd'], [('a', 'b'), ('b', 'a'), ('b', 'c'), ('c', 'd'),
+                                         ('d', 'a'), ('a', 'c')])
+    n, e = g.n, g.n_edges
+    p = PSMParams(alpha=rng.uniform(2, 30, n), beta=rng.uniform(0.5, 2, n),
+                  filter_time_constant=0.01)
+    k = Kernel(Model.build(g, p), p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    assert k.scalar == (kind == 'scalar')
+    sign = -1.0 if graph == 'negative biases' else 1.0
+    for round_ in range(3):
+        bias = sign * rng.uniform(1e-3, 3e-2, e)
+        greed = rng.uniform(-3, 9, n)
+        if round_ != 1:  # first: targets of one sign while the bias is still 0
+            k.set_inputs(bias, greed)
+        else:
+            k.set_bias(bias)
+            assert_caches_equal(k)
+            k.set_greediness(greed)
+        assert_caches_equal(k)
+        k.set_speed(rng.uniform(-1, 2, e), rng.uniform(-1, 2, n))
+        assert_caches_equal(k)
+        k.set_enslavement(rng.uniform(0, 1, e), rng.uniform(0, 30, e) * (rng.random(e) < 0.7))
+        assert_caches_equal(k)
+        for _ in range(30):
+            if k.filtering:
+                k._filter(0.002)
+            assert_caches_equal(k)
+    k.reset_filters()
+    assert_caches_equal(k)
+
+
+def low_pass(value: np.ndarray, target: np.ndarray, c: float) -> tuple:
+    """Return ``(new value, snapped)`` after one step of the documented filter.
+
+    The step is ``v += c (target − v)``, snapped to the target once within
+    ``1e-10 (1 + max|target|)``.
+    """
+    new = value + (target - value) * c
+    if np.max(np.abs(target - new)) <= 1e-10 * (1.0 + np.max(np.abs(target))):
+        return target.copy(), True
+    return new, False
+
+
+@pytest.mark.parametrize('scale', [0.0, 1e-3, 1.0, 500.0])
+@pytest.mark.parametrize('setter', ['separately', 'together'])
+@pytest.mark.parametrize('scalar', [True, False])
+def test_the_filter_snaps_to_its_target_exactly_within_its_tolerance(scale, setter, scalar):
+    """The filter snaps to its target exactly within its tolerance, not before.
+
+    Sub-step by sub-step the filtered inputs follow ``v += (1 − e^(−h/τ)) (target − v)`` bit
+    for bit and snap on the first sub-step within ``1e-10 (1 + max|target|)``.
+    """
+    g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
+    tau, h = 0.05, 0.004
+    p = PSMParams(alpha=4.0, filter_time_constant=tau)
+    k = Kernel(Model.build(g, p), p, scalar=scalar)
+    assert k.scalar == scalar
+    g_target = np.array([1.0, 0.5, -0.25]) * scale
+    b_target = np.array([0.3, 0.0, -0.2]) * scale
+    if setter == 'together':
+        k.set_inputs(b_target, g_target)
+    else:
+        k.set_bias(b_target)
+        k.set_greediness(g_target)
+    g_now, b_now = np.ones(3), np.zeros(3)
+    g_done, b_done = np.array_equal(g_now, g_target), np.array_equal(b_now, b_target)
+    c = 1.0 - np.exp(-h / tau)
+    extra = 0
+    for step in range(2000):
+        assert k.filtering == (not (g_done and b_done)), step
+        if not k.filtering:
+            extra += 1
+            if extra > 3:
+                break
+        else:
+            k._filter(h)
+            if not g_done:
+                g_now, g_done = low_pass(g_now, g_target, c)
+            if not b_done:
+                b_now, b_done = low_pass(b_now, b_target, c)
+        assert np.array_equal(k.g, g_now) and np.array_equal(k.b, b_now), step
+        assert_caches_equal(k)
+    assert g_done and b_done
+
+
+@pytest.mark.parametrize('setter', ['bias', 'greediness', 'together'])
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+def test_without_a_filter_an_input_applies_at_once(setter, kind):
+    """With ``filter_time_constant = 0`` a new target is the filtered value at once."""
+    g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
+    p = PSMParams(alpha=4.0)
+    k = Kernel(Model.build(g, p), p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    assert k.scalar == (kind == 'scalar')
+    greed, bias = np.array([2.0, -0.5, 3.0]), np.array([0.02, -0.01, 0.0])
+    if setter == 'together':
+        k.set_inputs(bias, greed)
+    elif setter == 'bias':
+        k.set_bias(bias)
+        greed = np.ones(3)
+    else:
+        k.set_greediness(greed)
+        bias = np.zeros(3)
+    assert np.array_equal(k.g, greed) and np.array_equal(k.b, bias)
+    assert not k.filtering
+    assert_caches_equal(k)
