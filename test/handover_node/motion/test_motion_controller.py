@@ -508,3 +508,56 @@ def test_the_interlock_lets_go_once_the_fingers_are_wider_than_the_object(config
     assert let_go and min(let_go) <= width + config.gripper.grasp_detect + 1e-3
     assert min(let_go) < config.gripper.open - 5e-3     # before the gripper is fully open
     assert all(h for g, h in held if g < width + config.gripper.grasp_detect - 1e-3)
+
+
+def test_an_object_as_wide_as_the_open_gripper_is_let_go_once_it_is_open(config, library):
+    """An object that holds the fingers at the full opening counts as let go at the opening.
+
+    The interlock is off (release_radius 0), so that the gripper opens without a hand.
+    """
+    c = make(dataclasses.replace(config, gripper=dataclasses.replace(config.gripper,
+                                                                    release_radius=0.0)),
+             library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    holding = HANDOVER_STATES.index('holding')
+    lam[holding, holding] = 1.0
+    c.reset(Q_HOME, gripper=0.0)
+    c.set_measured_gripper(config.gripper.open)   # the object keeps the fingers wide open
+    c.tick(lam, np.zeros((n, n)))
+    assert c.holding_object
+    lam[holding, holding], lam[0, 0] = 0.0, 1.0   # home: the gripper opens fully
+    for _ in range(200):
+        out = c.tick(lam, np.zeros((n, n)))
+        c.set_measured_gripper(max(out.gripper, config.gripper.open))
+    assert out.gripper == pytest.approx(config.gripper.open)
+    c.tick(lam, np.zeros((n, n)))
+    assert not c.holding_object
+
+
+def test_a_given_phase_velocity_moves_the_reference_along_its_primitive(config, library):
+    """dΦ/dt of a transition is the primitive's time derivative factor: v = dμ/dz · dz/dt."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    name, j, i = c._edges[0]
+    lam, phi, dphi = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    lam[j, i], phi[j, i], dphi[j, i] = 1.0, 0.5, 0.8
+    still = c.tick(lam, phi)
+    moving = c.tick(lam, phi, dphi)
+    expected = c._prims[name].evaluate(0.5, 0.8)[2]
+    assert np.max(np.abs(expected)) > 0.05
+    np.testing.assert_allclose(moving.mixed_velocity, expected, atol=1e-9)
+    np.testing.assert_allclose(still.mixed_velocity, 0.0, atol=1e-12)
+
+
+def test_components_under_min_weight_of_the_total_are_left_out(config, library):
+    """A state at less than mixer.min_weight of ΣΛ is not mixed; one just above it is."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    floor = config.mixer.min_weight
+    for weight, mixed in ((0.5 * floor, False), (2.0 * floor, True)):
+        lam = np.zeros((n, n))
+        lam[0, 0], lam[1, 1] = 1.0, weight
+        out = c.tick(lam, np.zeros((n, n)))
+        assert (HANDOVER_STATES[1] in out.components) is mixed, weight
+        assert HANDOVER_STATES[0] in out.components
