@@ -109,6 +109,7 @@ TARGETS: Tuple[Target, ...] = (
                     'components_under_min_weight_of_the_total_are_left_out',
                     'a_given_phase_velocity_moves_the_reference_along_its_primitive',
                     'an_object_as_wide_as_the_open_gripper_is_let_go_once_it_is_open',
+                    'only_a_refused_opening_is_blocked_and_each_block_counts_once',
                     'an_opening_gripper_left_behind_is_not_a_refused_release',
                     'release_interlock_lets_a_hand_at_the_gripper_take_it',
                     'release_interlock_refuses_without_a_hand_and_says_so',

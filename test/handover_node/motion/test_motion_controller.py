@@ -184,7 +184,13 @@ def test_hold_and_invalid_input(config, library):
     lam[2, 2] = 1.0
     for _ in range(100):
         out = c.tick(lam, np.zeros((5, 5)))
+        assert not out.held
     assert np.max(np.abs(out.dq_cmd)) > 0.05
+    bad_phi = np.zeros((5, 5))
+    bad_phi[1, 0] = np.nan
+    out = c.tick(lam, bad_phi)                       # a NaN phase alone: held too
+    assert out.held and c.rejected == 1 and not out.components
+    c.rejected = 0
     bad = lam.copy()
     bad[0, 0] = np.nan
     out = c.tick(bad, np.zeros((5, 5)))
@@ -194,6 +200,12 @@ def test_hold_and_invalid_input(config, library):
     assert np.max(np.abs(out.dq_cmd)) < 1e-9 and np.max(np.abs(out.ddq_cmd)) < 1e-9
     out = c.tick(np.zeros((5, 5)), np.zeros((5, 5)))  # no activation at all: hold
     assert out.held and c.rejected == 2
+    negative = np.zeros((5, 5))
+    negative[0, 0], negative[1, 1] = -1.0, -1e-5     # no positive activation either
+    _, j, i = c._edges[0]
+    negative[j, i] = -1e-5
+    out = c.tick(negative, np.zeros((5, 5)))
+    assert out.held and c.rejected == 3 and np.all(np.isfinite(out.q_cmd))
 
 
 def test_min_weight_skip_changes_commands_negligibly():
@@ -336,8 +348,9 @@ def test_a_tick_or_hold_accepts_only_the_command_period(config, library):
     n = len(HANDOVER_STATES)
     lam = np.zeros((n, n))
     lam[0, 0] = 1.0
-    c.tick(lam, np.zeros((n, n)), dt=c.dt)
-    c.hold(dt=c.dt)
+    for dt in (c.dt, c.dt * (1.0 + 1e-7), c.dt * (1.0 - 1e-7)):   # within 1e-6 of it
+        c.tick(lam, np.zeros((n, n)), dt=dt)
+        c.hold(dt=dt)
     for dt in (2.0 * c.dt, c.dt * (1.0 + 1e-5)):
         with pytest.raises(ValueError, match='command period'):
             c.tick(lam, np.zeros((n, n)), dt=dt)
@@ -364,7 +377,8 @@ def test_fingers_that_follow_their_command_hold_no_object(config, library):
     for _ in range(150):                     # the gripper closes (0.4 s at its rate)
         c.tick(lam, np.zeros((n, n)))
     detect = config.gripper.grasp_detect
-    for extra, holding in ((0.0, False), (0.5 * detect, False), (2.0 * detect, True)):
+    for extra, holding in ((0.0, False), (0.5 * detect, False), (detect, False),
+                           (2.0 * detect, True)):
         c.set_measured_gripper(c.tick(lam, np.zeros((n, n))).gripper + extra)
         c.tick(lam, np.zeros((n, n)))
         assert c.holding_object == holding, extra
@@ -551,13 +565,44 @@ def test_a_given_phase_velocity_moves_the_reference_along_its_primitive(config, 
 
 
 def test_components_under_min_weight_of_the_total_are_left_out(config, library):
-    """A state at less than mixer.min_weight of ΣΛ is not mixed; one just above it is."""
+    """A state or transition under mixer.min_weight of ΣΛ is not mixed; one just above it is.
+
+    ΣΛ is 0.5 here, so that a floor of min_weight alone, or one not proportional to ΣΛ, shows;
+    the weights of the mixed components are normalised to sum to 1.
+    """
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    floor = config.mixer.min_weight
+    name, j, i = c._edges[0]
+    floor = config.mixer.min_weight * 0.5
     for weight, mixed in ((0.5 * floor, False), (2.0 * floor, True)):
-        lam = np.zeros((n, n))
-        lam[0, 0], lam[1, 1] = 1.0, weight
-        out = c.tick(lam, np.zeros((n, n)))
-        assert (HANDOVER_STATES[1] in out.components) is mixed, weight
-        assert HANDOVER_STATES[0] in out.components
+        for where, label in (((1, 1), HANDOVER_STATES[1]), ((j, i), name)):
+            lam = np.zeros((n, n))
+            lam[0, 0] = 0.5 - weight
+            lam[where] = weight
+            out = c.tick(lam, np.zeros((n, n)))
+            assert (label in out.components) is mixed, (label, weight)
+            assert HANDOVER_STATES[0] in out.components
+            assert sum(out.components.values()) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_only_a_refused_opening_is_blocked_and_each_block_counts_once(config, library):
+    """release_blocked counts one per tick the interlock holds an asked-for opening, no more.
+
+    No hand: the fingers close on an object from the middle of the grasp on, and the gripper
+    still closes fully (the interlock blocks openings only); from the release on every refused
+    tick is a block, and no tick adds more than one.
+    """
+    c = make(config, library)
+    cmd, rows, before = c.config.gripper.open, [], 0
+    for t, lam, phi, dphi in handover_sweep(side='left'):
+        c.set_hand_positions(left=None, right=None)
+        c.set_measured_gripper(max(cmd, 0.025) if t > 3.0 else cmd)
+        out = c.tick(lam, phi, dphi)
+        cmd = out.gripper
+        rows.append((t, c.release_blocked - before, c.release_refused, cmd))
+        before = c.release_blocked
+    assert c.holding_object
+    assert max(g for t, _, _, g in rows if 5.0 < t < 10.0) < 1e-9   # closed on the object
+    assert all(d in (0, 1) for _, d, _, _ in rows)
+    assert all(d == 1 for _, d, refused, _ in rows if refused)
+    assert sum(refused for _, _, refused, _ in rows) > 10
