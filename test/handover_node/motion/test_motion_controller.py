@@ -529,9 +529,8 @@ def test_an_object_as_wide_as_the_open_gripper_is_let_go_once_it_is_open(config,
 
     The interlock is off (release_radius 0), so that the gripper opens without a hand.
     """
-    c = make(dataclasses.replace(config, gripper=dataclasses.replace(config.gripper,
-                                                                    release_radius=0.0)),
-             library)
+    off = dataclasses.replace(config.gripper, release_radius=0.0)
+    c = make(dataclasses.replace(config, gripper=off), library)
     n = len(HANDOVER_STATES)
     lam = np.zeros((n, n))
     holding = HANDOVER_STATES.index('holding')
