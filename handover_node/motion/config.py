@@ -385,7 +385,11 @@ class MotionConfig:
                     raise ConfigError(f'{where}: gripper must be open, closed or metres, got '
                                       f'{v!r}')
                 return named[v]
-            return float(v)
+            m = float(v)
+            if not 0.0 <= m <= GRIPPER_MAX_OPENING:   # also NaN
+                raise ConfigError(f'{where}: gripper must be open, closed or metres in [0, '
+                                  f'{GRIPPER_MAX_OPENING}], got {v!r}')
+            return m
 
         poses = {}
         for k, v in d.get('key_poses', {}).items():

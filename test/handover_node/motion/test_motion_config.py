@@ -1,4 +1,4 @@
-"""The motion YAML: a file may state only what differs from its base file."""
+"""The motion YAML: a file may state only what differs from its base file; bad values."""
 
 import dataclasses
 
@@ -23,4 +23,24 @@ def test_a_motion_file_states_only_what_differs_from_its_base(tmp_path):
     base_file = REPO / 'config' / 'motion.yaml'
     bad.write_text(f'base: {base_file}\nmotion: {{tempo: {{near_speed: -1}}}}\n')
     with pytest.raises(ConfigError, match='tempo.near_speed'):
+        MotionConfig.from_yaml(bad)
+
+
+@pytest.mark.parametrize('where, value', [('states', -0.01), ('states', 0.05),
+                                          ('states', '.nan'), ('transitions', -0.001),
+                                          ('transitions', 0.041)])
+def test_a_gripper_opening_outside_the_fingers_range_is_refused_naming_it(tmp_path, where,
+                                                                           value):
+    """Openings in metres lie in [0, 0.04] (the Panda's fingers); others name their field."""
+    base_file = REPO / 'config' / 'motion.yaml'
+    if where == 'states':
+        body = f'{{states: {{home: {{pose: home, gripper: {value}}}}}}}'
+        field = 'states.home'
+    else:
+        body = (f"{{transitions: {{'home->at_object': {{vias: [], "
+                f"gripper: [open, {value}, 0.0, 1.0]}}}}}}")
+        field = 'home->at_object'
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'base: {base_file}\nmotion: {body}\n')
+    with pytest.raises(ConfigError, match=f'{field}: gripper must be open, closed or metres'):
         MotionConfig.from_yaml(bad)

@@ -198,6 +198,8 @@ def test_hold_and_invalid_input(config, library):
     for _ in range(250):
         out = c.hold()
     assert np.max(np.abs(out.dq_cmd)) < 1e-9 and np.max(np.abs(out.ddq_cmd)) < 1e-9
+    for mixed in (out.mixed_mean, out.mixed_velocity):   # no target while held: NaN joints
+        assert mixed.shape == (7,) and np.all(np.isnan(mixed))
     out = c.tick(np.zeros((5, 5)), np.zeros((5, 5)))  # no activation at all: hold
     assert out.held and c.rejected == 2
     negative = np.zeros((5, 5))
