@@ -29,8 +29,7 @@ def test_a_motion_file_states_only_what_differs_from_its_base(tmp_path):
 @pytest.mark.parametrize('where, value', [('states', -0.01), ('states', 0.05),
                                           ('states', '.nan'), ('transitions', -0.001),
                                           ('transitions', 0.041)])
-def test_a_gripper_opening_outside_the_fingers_range_is_refused_naming_it(tmp_path, where,
-                                                                           value):
+def test_a_gripper_opening_outside_the_fingers_range_is_refused(tmp_path, where, value):
     """Openings in metres lie in [0, 0.04] (the Panda's fingers); others name their field."""
     base_file = REPO / 'config' / 'motion.yaml'
     if where == 'states':
