@@ -110,6 +110,8 @@ TARGETS: Tuple[Target, ...] = (
                     'a_given_phase_velocity_moves_the_reference_along_its_primitive',
                     'an_object_as_wide_as_the_open_gripper_is_let_go_once_it_is_open',
                     'only_a_refused_opening_is_blocked_and_each_block_counts_once',
+                    'a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_closes',
+                    'the_tempo_governor_slows_a_fast_reach_only_when_it_is_on',
                     'an_opening_gripper_left_behind_is_not_a_refused_release',
                     'release_interlock_lets_a_hand_at_the_gripper_take_it',
                     'release_interlock_refuses_without_a_hand_and_says_so',

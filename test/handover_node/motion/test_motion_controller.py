@@ -563,6 +563,10 @@ def test_a_given_phase_velocity_moves_the_reference_along_its_primitive(config, 
     assert np.max(np.abs(expected)) > 0.05
     np.testing.assert_allclose(moving.mixed_velocity, expected, atol=1e-9)
     np.testing.assert_allclose(still.mixed_velocity, 0.0, atol=1e-12)
+    below, start = phi.copy(), phi.copy()
+    below[j, i], start[j, i] = -0.5, 0.0               # a phase below 0 is the start
+    np.testing.assert_allclose(c.tick(lam, below).mixed_mean, c.tick(lam, start).mixed_mean,
+                               atol=1e-12)
 
 
 def test_components_under_min_weight_of_the_total_are_left_out(config, library):
@@ -607,3 +611,37 @@ def test_only_a_refused_opening_is_blocked_and_each_block_counts_once(config, li
     assert all(d in (0, 1) for _, d, _, _ in rows)
     assert all(d == 1 for _, d, refused, _ in rows if refused)
     assert sum(refused for _, _, refused, _ in rows) > 10
+
+
+def test_the_tempo_governor_slows_a_fast_reach_only_when_it_is_on(config, library):
+    """With the human-paced tempo settings a fast reach asks for a tempo below 1; off, never."""
+    from conftest import REPO
+    paced = MotionConfig.from_yaml(REPO / 'config' / 'motion_human_paced.yaml')
+    tempos = {}
+    for on in (False, True):
+        cfg = dataclasses.replace(config, tempo=paced.tempo) if on else config
+        c = make(cfg, library)
+        tempos[on] = []
+        for t, lam, phi, dphi in handover_sweep(side='left'):
+            if t > 4.0:
+                break
+            tempos[on].append(c.tick(lam, phi, dphi).tempo)
+    assert all(k == 1.0 for k in tempos[False])
+    assert min(tempos[True]) < 0.9
+
+
+def test_a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_closes(config,
+                                                                                   library):
+    """Fingers held apart while the command still falls are a grasp at once, not at the end."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    lam[HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('holding')] = 1.0
+    width, cmd, seen = 0.025, config.gripper.open, []
+    for _ in range(150):
+        c.set_measured_gripper(max(cmd, width))
+        cmd = c.tick(lam, np.zeros((n, n))).gripper
+        seen.append((cmd, c.holding_object))
+    first = next(g for g, held in seen if held)
+    assert width - config.gripper.grasp_detect - 2e-3 < first < width - config.gripper.grasp_detect
+    assert seen[-1][0] < 1e-9 and seen[-1][1]
