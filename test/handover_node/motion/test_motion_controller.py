@@ -645,3 +645,44 @@ def test_a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_clos
     first = next(g for g, held in seen if held)
     assert width - config.gripper.grasp_detect - 2e-3 < first < width - config.gripper.grasp_detect
     assert seen[-1][0] < 1e-9 and seen[-1][1]
+
+
+def test_an_unknown_finger_opening_holds_no_object(config, library):
+    """A measured opening of None or NaN is unknown: no object is held (the interlock is off)."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    holding = HANDOVER_STATES.index('holding')
+    lam[holding, holding] = 1.0
+    c.reset(Q_HOME, gripper=0.0)
+    for unknown in (None, float('nan'), float('inf')):
+        c.set_measured_gripper(0.025)
+        c.tick(lam, np.zeros((n, n)))
+        assert c.holding_object
+        c.set_measured_gripper(unknown)
+        c.tick(lam, np.zeros((n, n)))
+        assert not c.holding_object, unknown
+
+
+def test_a_hand_beyond_the_release_radius_is_refused(config, library):
+    """A hand seen only from the release on, 0.25 m from the gripper: refused, kept closed."""
+    c = make(config, library)
+    far = np.array([0.60, -0.20, 0.40]) + [0.0, 0.25, 0.0]
+    rows = _release_run(c, lambda t: far if t > 10.0 else None)
+    assert any(r for t, r, _ in rows if 10.0 < t < 10.5)
+    assert max(g for t, _, g in rows if t > 10.0) < 1e-9
+
+
+def test_a_gripper_held_where_its_goal_is_is_not_blocked(config, library):
+    """Holding the object with the command at its goal asks for no opening: no block."""
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    lam = np.zeros((n, n))
+    holding = HANDOVER_STATES.index('holding')
+    lam[holding, holding] = 1.0
+    c.reset(Q_HOME, gripper=0.0)
+    for _ in range(50):
+        c.set_measured_gripper(0.025)
+        out = c.tick(lam, np.zeros((n, n)))
+        assert out.gripper == 0.0 and c.holding_object
+    assert c.release_blocked == 0
