@@ -176,7 +176,7 @@ def test_an_increment_is_the_sub_step_times_the_drift_of_every_input(seed, kind)
 
 
 @pytest.mark.parametrize('alpha', ['shared', 'first largest', 'first smallest', 'varied'])
-@pytest.mark.parametrize('beta', ['one', 'shared', 'one or more', 'one or less'])
+@pytest.mark.parametrize('beta', ['one', 'shared', 'below one', 'one or more', 'one or less'])
 @pytest.mark.parametrize('dense', [True, False])
 def test_kernel_equals_dense_formula_with_shared_parameters(alpha, beta, dense):
     """The kernel's shortcuts for one shared α or β = 1 everywhere hold exactly when they apply.
@@ -191,7 +191,8 @@ def test_kernel_equals_dense_formula_with_shared_parameters(alpha, beta, dense):
           'first smallest': np.r_[2.0, rest], 'varied': np.r_[12.0, rest]}[alpha]
     be = {'one': np.ones(n), 'shared': np.full(n, 2.0),
           'one or more': np.r_[1.0, 1.5, np.ones(n - 2)],
-          'one or less': np.r_[0.6, 1.0, np.ones(n - 2)]}[beta]
+          'one or less': np.r_[0.6, 1.0, np.ones(n - 2)],
+          'below one': rng.uniform(0.4, 0.9, n)}[beta]
     p = PSMParams(alpha=al, beta=be, nu=rng.uniform(0.5, 2, n))
     model = Model.build(g, p)
     k = Kernel(model, p, dense=dense)
@@ -291,3 +292,18 @@ def test_small_dense_graphs_take_the_scalar_filter_by_default():
         assert Kernel(model, p).scalar is scalar, graph.n
         assert Kernel(model, p, dense=False).scalar is False
         assert Kernel(model, p, scalar=not scalar).scalar is not scalar
+
+
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+def test_a_single_state_decays_to_its_saddle_like_the_dense_formula(kind):
+    """One state and no transition: the kernel's drift is the dense formula's, for any x."""
+    g = Graph(['only'], [])
+    p = PSMParams(alpha=7.0, beta=1.5)
+    model = Model.build(g, p)
+    k = Kernel(model, p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    k.set_greediness(np.array([2.0]))
+    for x0 in (0.0, 0.3, 1.0 / 1.5, 1.2, -0.2):
+        x = np.array([x0])
+        ref = dense_rhs(x, g, model.alpha, model.beta, model.nu, model.gamma, np.array([2.0]),
+                        np.zeros((1, 1)))
+        assert np.allclose(k.drift(x), ref, rtol=1e-12, atol=1e-14), x0

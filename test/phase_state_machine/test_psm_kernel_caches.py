@@ -265,3 +265,18 @@ def test_without_a_filter_an_input_applies_at_once(setter, kind):
     assert np.array_equal(k.g, greed) and np.array_equal(k.b, bias)
     assert not k.filtering
     assert_caches_equal(k)
+
+
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+def test_inputs_set_to_what_they_already_are_start_no_filtering(kind):
+    """With a filter, setting the inputs to their current values leaves nothing to filter."""
+    g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
+    p = PSMParams(alpha=4.0, filter_time_constant=0.05)
+    k = Kernel(Model.build(g, p), p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    k.set_inputs(np.zeros(g.n_edges), np.ones(g.n))      # the neutral inputs again
+    assert not k.filtering
+    k.set_bias(np.zeros(g.n_edges))
+    k.set_greediness(np.ones(g.n))
+    assert not k.filtering
+    k.set_inputs(np.full(g.n_edges, 0.01), np.ones(g.n))
+    assert k.filtering
