@@ -115,6 +115,7 @@ TARGETS: Tuple[Target, ...] = (
                     'an_unknown_finger_opening_holds_no_object',
                     'a_gripper_held_where_its_goal_is_is_not_blocked',
                     'a_hand_beyond_the_release_radius_is_refused',
+                    'a_release_stopped_with_the_fingers_open_to_the_object_is_refused',
                     'a_robot_that_had_not_gone_far_follows_the_hand',
                     'an_opening_gripper_left_behind_is_not_a_refused_release',
                     'release_interlock_lets_a_hand_at_the_gripper_take_it',

@@ -456,13 +456,19 @@ class HandoverController:
         self._update_object()
         self.release_refused = False
         if grip > self._gripper and not self._release_allowed(hand_distance):
-            # refused: a release asked for a real opening while the object still holds the
-            # fingers apart. The mixed holding goals ask for a fraction of a millimetre now and
-            # then, which is not a release; fingers that follow their command hold nothing
-            # (the hand has taken the object and the retracting arm has left it behind).
+            # refused: a release asked for a real opening while the object is still in the
+            # fingers. The mixed holding goals ask for a fraction of a millimetre now and then,
+            # which is not a release. Fingers held apart by more than RELEASE_REQUEST_MIN hold
+            # it; fingers that follow a command well inside the object's width hold nothing
+            # (the hand has taken it and the retracting arm has left it behind); fingers open
+            # to the object's width follow their command either way and are taken to hold it
+            # until they have let go of it (_update_object), so that a release stopped there
+            # is reported and reversed instead of ending at home with the object.
             m = self._gripper_measured
-            self.release_refused = (grip > self._gripper + RELEASE_REQUEST_MIN and m is not None
-                                    and m > self._gripper + RELEASE_REQUEST_MIN)
+            self.release_refused = (
+                grip > self._gripper + RELEASE_REQUEST_MIN and m is not None
+                and (m > self._gripper + RELEASE_REQUEST_MIN
+                     or self._gripper >= self._object_opening - RELEASE_REQUEST_MIN))
             grip = self._gripper
             self.release_blocked += 1
         self._rate_limit_gripper(grip, elapsed)

@@ -686,3 +686,34 @@ def test_a_gripper_held_where_its_goal_is_is_not_blocked(config, library):
         out = c.tick(lam, np.zeros((n, n)))
         assert out.gripper == 0.0 and c.holding_object
     assert c.release_blocked == 0
+
+
+def test_a_release_stopped_with_the_fingers_open_to_the_object_is_refused(config, library):
+    """Fingers open to the object's width, not yet let go: a hand that leaves is a refusal.
+
+    The fingers follow their command there whether the object is between them or not; the
+    controller takes it to be there until they have let go of it, so psm_node is told and
+    reverses the release instead of ending at home with the object.
+    """
+    c = make(config, library)
+    n = len(HANDOVER_STATES)
+    width, detect = 0.025, config.gripper.grasp_detect
+    holding, home = HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('home')
+    lam = np.zeros((n, n))
+    lam[holding, holding] = 1.0
+    c.reset(Q_HOME, gripper=0.0)
+    c.set_measured_gripper(width)
+    c.tick(lam, np.zeros((n, n)))
+    assert c.holding_object
+    lam[holding, holding], lam[home, home] = 0.0, 1.0       # home: the gripper opens
+    tcp = c.kin.fk(c.filter.p)[0]
+    c.set_hand_positions(left=tcp, right=None)
+    while c._gripper < width + 0.2 * detect:
+        c.set_measured_gripper(max(c._gripper, width))
+        c.tick(lam, np.zeros((n, n)))
+        assert not c.release_refused
+    c.set_hand_positions(left=None, right=None)              # the hand leaves
+    c.set_measured_gripper(c._gripper)                       # the fingers at their command
+    out = c.tick(lam, np.zeros((n, n)))
+    assert c.holding_object and c.release_refused
+    assert out.gripper < width + detect                      # held short of letting go
