@@ -307,3 +307,20 @@ def test_a_single_state_decays_to_its_saddle_like_the_dense_formula(kind):
         ref = dense_rhs(x, g, model.alpha, model.beta, model.nu, model.gamma, np.array([2.0]),
                         np.zeros((1, 1)))
         assert np.allclose(k.drift(x), ref, rtol=1e-12, atol=1e-14), x0
+
+
+@pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
+@pytest.mark.parametrize('bias', [-0.02, 0.02])
+def test_a_single_transition_with_a_bias_of_either_sign_is_the_dense_formula(kind, bias):
+    """One transition, pushed (bias > 0) or avoided (bias < 0): the kernel's drift is rhs."""
+    g = Graph(['a', 'b'], [('a', 'b')])
+    p = PSMParams(alpha=[6.0, 9.0], beta=[1.0, 1.3])
+    model = Model.build(g, p)
+    inp = Inputs(np.array([bias]), np.array([1.5, 0.5]), np.zeros(1), np.zeros(2),
+                 np.zeros(1), np.zeros(1))
+    k = Kernel(model, p, dense=kind != 'sparse', scalar=kind == 'scalar')
+    k.set_bias(inp.bias)
+    k.set_greediness(inp.greediness)
+    for x in ([1.0, 0.0], [0.7, 0.2], [0.4, 0.6], [0.05, 0.9]):
+        x = np.array(x)
+        assert np.allclose(k.drift(x), rhs(x, g, p, inp), rtol=1e-12, atol=1e-14), x

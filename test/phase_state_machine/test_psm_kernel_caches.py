@@ -280,3 +280,7 @@ def test_inputs_set_to_what_they_already_are_start_no_filtering(kind):
     assert not k.filtering
     k.set_inputs(np.full(g.n_edges, 0.01), np.ones(g.n))
     assert k.filtering
+    k.reset_filters()                                     # at the targets: nothing to filter
+    assert not k.filtering
+    k.set_bias(np.full(g.n_edges, 0.01))
+    assert not k.filtering
