@@ -206,19 +206,23 @@ def low_pass(value: np.ndarray, target: np.ndarray, c: float) -> tuple:
 @pytest.mark.parametrize('scale', [0.0, 1e-3, 1.0, 500.0])
 @pytest.mark.parametrize('setter', ['separately', 'together'])
 @pytest.mark.parametrize('scalar', [True, False])
-def test_the_filter_snaps_to_its_target_exactly_within_its_tolerance(scale, setter, scalar):
+@pytest.mark.parametrize('tau, sign', [(0.05, 1.0), (0.05, -1.0), (0.002, 1.0)])
+def test_the_filter_snaps_to_its_target_exactly_within_its_tolerance(scale, setter, scalar,
+                                                                     tau, sign):
     """The filter snaps to its target exactly within its tolerance, not before.
 
     Sub-step by sub-step the filtered inputs follow ``v += (1 − e^(−h/τ)) (target − v)`` bit
-    for bit and snap on the first sub-step within ``1e-10 (1 + max|target|)``.
+    for bit and snap on the first sub-step within ``1e-10 (1 + max|target|)``. The targets
+    lie above or below the start (``sign``); a sub-step longer than τ (0.004 s against 0.002 s)
+    moves most of the way at once.
     """
     g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
-    tau, h = 0.05, 0.004
+    h = 0.004
     p = PSMParams(alpha=4.0, filter_time_constant=tau)
     k = Kernel(Model.build(g, p), p, scalar=scalar)
     assert k.scalar == scalar
-    g_target = np.array([1.0, 0.5, -0.25]) * scale
-    b_target = np.array([0.3, 0.0, -0.2]) * scale
+    g_target = np.array([1.0, 0.5, -0.25]) * scale * sign
+    b_target = np.array([0.3, 0.0, -0.2]) * scale * sign
     if setter == 'together':
         k.set_inputs(b_target, g_target)
     else:
@@ -284,3 +288,20 @@ def test_inputs_set_to_what_they_already_are_start_no_filtering(kind):
     assert not k.filtering
     k.set_bias(np.full(g.n_edges, 0.01))
     assert not k.filtering
+
+
+@pytest.mark.parametrize('dense', [True, False])
+def test_positive_biases_add_no_avoidance_to_the_stiffness_bound(dense):
+    """While positive biases are filtered in, κ = α_max max(1, (g_max + 1)/2) + B_max.
+
+    No avoidance term (2 α_max): that belongs to negative biases only.
+    """
+    g = Graph(['a', 'b', 'c'], [('a', 'b'), ('b', 'a'), ('b', 'c')])
+    p = PSMParams(alpha=[4.0, 6.0, 9.0], filter_time_constant=0.02)
+    k = Kernel(Model.build(g, p), p, dense=dense, scalar=False)
+    target = np.array([0.03, 0.01, 0.02])
+    k.set_bias(target)
+    for _ in range(50):
+        k._filter(0.004)
+        bmax = max(float(np.abs(k.b).max()), float(np.abs(target).max()))
+        assert k.kappa == pytest.approx(9.0 + bmax, rel=1e-12)
