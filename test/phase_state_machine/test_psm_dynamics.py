@@ -294,11 +294,12 @@ def test_small_dense_graphs_take_the_scalar_filter_by_default():
         assert Kernel(model, p, scalar=not scalar).scalar is not scalar
 
 
+@pytest.mark.parametrize('gamma', [2.0, 3.0])
 @pytest.mark.parametrize('kind', ['sparse', 'dense', 'scalar'])
-def test_a_single_state_decays_to_its_saddle_like_the_dense_formula(kind):
+def test_a_single_state_decays_to_its_saddle_like_the_dense_formula(kind, gamma):
     """One state and no transition: the kernel's drift is the dense formula's, for any x."""
     g = Graph(['only'], [])
-    p = PSMParams(alpha=7.0, beta=1.5)
+    p = PSMParams(alpha=7.0, beta=1.5, gamma=gamma)
     model = Model.build(g, p)
     k = Kernel(model, p, dense=kind != 'sparse', scalar=kind == 'scalar')
     k.set_greediness(np.array([2.0]))
