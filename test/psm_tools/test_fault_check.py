@@ -90,7 +90,7 @@ def test_state_names_and_the_catalogue():
     assert set(MOMENTS) == {'before_grasp', 'mid_reach', 'at_offer', 'release'}
     # the offer starts near the end of the reach, or at offer_left if that message is missed
     reach = 'transition holding->offer_left activation=0.5 phase={:.3f}'
-    assert not _starts('at_offer', reach.format(0.85)) and _starts('at_offer', reach.format(0.9))
+    assert not _starts('at_offer', reach.format(0.75)) and _starts('at_offer', reach.format(0.8))
     assert _starts('at_offer', 'state offer_left activation=0.502')
     assert _starts('mid_reach', reach.format(0.077))
     assert not _starts('release', 'state offer_left activation=0.502')
