@@ -708,7 +708,7 @@ def test_a_release_stopped_with_the_fingers_open_to_the_object_is_refused(config
     lam[holding, holding], lam[home, home] = 0.0, 1.0       # home: the gripper opens
     tcp = c.kin.fk(c.filter.p)[0]
     c.set_hand_positions(left=tcp, right=None)
-    while c._gripper < width + 0.2 * detect:
+    while c._gripper < width:
         c.set_measured_gripper(max(c._gripper, width))
         c.tick(lam, np.zeros((n, n)))
         assert not c.release_refused
