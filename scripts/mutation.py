@@ -51,6 +51,9 @@ EXCLUDED_OPERATORS = (r'core/ReplaceBinaryOperator_\w+_(BitOr|BitAnd|BitXor|LShi
 #: Wall seconds after which a mutant's test run counts as killed (a mutant that loops).
 TIMEOUT = 120.0
 
+#: The function name of a mutant outside every function (a module-level constant).
+MODULE_LEVEL = '(module)'
+
 
 @dataclasses.dataclass(frozen=True)
 class Target:
@@ -263,7 +266,8 @@ def equivalents() -> Dict[Tuple[str, str, str, str, str], str]:
 
     The key is (module, function, operator, column, source line), from the table rows
     ``| `module` | function | operator | column | `source line` | reason |``; the column counts
-    from the first character of the stripped line.
+    from the first character of the stripped line, and the function of a module-level line
+    is :data:`MODULE_LEVEL`.
     """
     table = {}
     if not EQUIVALENTS.exists():
@@ -305,11 +309,10 @@ def results(target: Target, session: pathlib.Path, tree: pathlib.Path) -> dict:
                 raw = source[m.start_pos[0] - 1]
                 line = raw.strip()
                 col = str(m.start_pos[1] - (len(raw) - len(raw.lstrip())))
-                reason = known.get((target.module, m.definition_name, m.operator_name, col,
-                                    line))
+                func = m.definition_name or MODULE_LEVEL
+                reason = known.get((target.module, func, m.operator_name, col, line))
                 counts['equivalent'] += reason is not None
-                survivors.append((m.start_pos[0], m.definition_name, m.operator_name, col,
-                                  line, reason))
+                survivors.append((m.start_pos[0], func, m.operator_name, col, line, reason))
             elif result.test_outcome == TestOutcome.INCOMPETENT:
                 counts['incompetent'] += 1
             else:
