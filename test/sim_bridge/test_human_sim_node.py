@@ -131,7 +131,10 @@ def test_sim_time_waits_for_clock_and_resolves_scenario_name(listener):
         assert all(not m for m in listener.msgs.values()), 'published before /clock'
         sim_ns = 100 * 10**9
         start = time.monotonic()
-        while time.monotonic() - start < 2.0:
+        # the clock runs until 2 s of it have passed and the node has published 25 poses (a
+        # loaded machine's discovery can take a second of them), for at most 10 s of wall time
+        while time.monotonic() - start < 10.0 and (
+                sim_ns < 102 * 10**9 or len(listener.msgs['/human/torso']) <= 25):
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(sim_ns, 10**9)
             clock_pub.publish(msg)
