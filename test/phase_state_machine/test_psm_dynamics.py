@@ -41,6 +41,26 @@ def test_canonical_matrices_match_seed_example():
     assert np.allclose(m['rho_delta'], 2.0 * a0)
 
 
+def check_against_dense(rng, g, p, dense, gr, b, samples):
+    """Set greediness ``gr`` and biases ``b`` on a kernel; its drift is dense_rhs at random x.
+
+    Return the states and the dense drifts, ``[(x, dense_rhs(x)), ...]``.
+    """
+    model = Model.build(g, p)
+    k = Kernel(model, p, dense=dense)
+    k.set_greediness(gr)
+    k.set_bias(b)
+    bm = np.zeros((g.n, g.n))
+    bm[g.dst, g.src] = b
+    xs = []
+    for _ in range(samples):
+        x = rng.normal(size=g.n) * rng.uniform(0.05, 1.0)
+        ref = dense_rhs(x, g, model.alpha, model.beta, model.nu, model.gamma, gr, bm)
+        assert np.allclose(k.drift(x), ref, rtol=1e-10, atol=1e-12)
+        xs.append((x, ref))
+    return xs
+
+
 @pytest.mark.parametrize('seed', range(6))
 @pytest.mark.parametrize('dense', [True, False])
 def test_kernel_equals_dense_formula(seed, dense):
@@ -50,20 +70,11 @@ def test_kernel_equals_dense_formula(seed, dense):
     n = g.n
     p = PSMParams(alpha=rng.uniform(2, 30, n), beta=rng.uniform(0.5, 2, n),
                   nu=rng.uniform(0.5, 2, n), gamma=float(rng.choice([2.0, 1.0, 2.5])))
-    model = Model.build(g, p)
-    k = Kernel(model, p, dense=dense)
     gr = rng.uniform(-3, 9, n)
     b = rng.uniform(-1e-2, 1e-2, g.n_edges)
-    k.set_greediness(gr)
-    k.set_bias(b)
-    bm = np.zeros((n, n))
-    bm[g.dst, g.src] = b
-    for _ in range(5):
-        x = rng.normal(size=n) * rng.uniform(0.05, 1.0)
-        ref = dense_rhs(x, g, model.alpha, model.beta, model.nu, model.gamma, gr, bm)
-        assert np.allclose(k.drift(x), ref, rtol=1e-10, atol=1e-12)
-        inp = Inputs(b, gr, np.zeros(g.n_edges), np.zeros(n), np.zeros(g.n_edges),
-                     np.zeros(g.n_edges))
+    inp = Inputs(b, gr, np.zeros(g.n_edges), np.zeros(n), np.zeros(g.n_edges),
+                 np.zeros(g.n_edges))
+    for x, ref in check_against_dense(rng, g, p, dense, gr, b, samples=5):
         assert np.allclose(rhs(x, g, p, inp), ref, rtol=1e-10, atol=1e-12)
 
 
@@ -194,18 +205,9 @@ def test_kernel_equals_dense_formula_with_shared_parameters(alpha, beta, dense):
           'one or less': np.r_[0.6, 1.0, np.ones(n - 2)],
           'below one': rng.uniform(0.4, 0.9, n)}[beta]
     p = PSMParams(alpha=al, beta=be, nu=rng.uniform(0.5, 2, n))
-    model = Model.build(g, p)
-    k = Kernel(model, p, dense=dense)
     gr = rng.uniform(-3, 9, n)
     b = rng.uniform(-1e-2, 3e-2, g.n_edges)
-    k.set_greediness(gr)
-    k.set_bias(b)
-    bm = np.zeros((n, n))
-    bm[g.dst, g.src] = b
-    for _ in range(4):
-        x = rng.normal(size=n) * rng.uniform(0.05, 1.0)
-        ref = dense_rhs(x, g, model.alpha, model.beta, model.nu, model.gamma, gr, bm)
-        assert np.allclose(k.drift(x), ref, rtol=1e-10, atol=1e-12)
+    check_against_dense(rng, g, p, dense, gr, b, samples=4)
 
 
 @pytest.mark.parametrize('noise', [0.0, 0.05])

@@ -31,6 +31,20 @@ def make(config, library):
     return c
 
 
+def in_state(name):
+    """Return Λ (n, n) with all of it on the state ``name``."""
+    lam = np.zeros((len(HANDOVER_STATES), len(HANDOVER_STATES)))
+    k = HANDOVER_STATES.index(name)
+    lam[k, k] = 1.0
+    return lam
+
+
+def closed_in_holding(c):
+    """Reset ``c`` at home with its gripper closed; return Λ of the state ``holding``."""
+    c.reset(Q_HOME, gripper=0.0)
+    return in_state('holding')
+
+
 def check_limits(qs: np.ndarray, q0: np.ndarray, lim: JointLimits) -> None:
     assert np.all(np.isfinite(qs))
     full = np.vstack([q0, q0, qs])
@@ -153,9 +167,7 @@ def test_gripper_grasps_and_releases(config, library):
 def test_the_gripper_keeps_pace_with_the_clock_after_missed_ticks(config, library):
     """A tick after missed ones opens the gripper by its rate times the time that passed."""
     n = len(HANDOVER_STATES)
-    home = HANDOVER_STATES.index('home')
-    lam = np.zeros((n, n))
-    lam[home, home] = 1.0  # home: the gripper open
+    lam = in_state('home')  # the gripper open
     steps = []
     for elapsed in (None, 0.02, 5.0):
         c = make(config, library)
@@ -374,8 +386,7 @@ def test_fingers_that_follow_their_command_hold_no_object(config, library):
     """Only fingers held more than grasp_detect wider than a closing command hold the object."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    lam[HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('holding')] = 1.0
+    lam = in_state('holding')
     for _ in range(150):                     # the gripper closes (0.4 s at its rate)
         c.tick(lam, np.zeros((n, n)))
     detect = config.gripper.grasp_detect
@@ -390,8 +401,7 @@ def test_fingers_pushed_apart_while_the_gripper_opens_or_is_open_are_no_grasp(co
     """An opening or open gripper grasps nothing: the hand carrying the object away pushes it."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    lam[0, 0] = 1.0                          # home: the gripper open
+    lam = in_state('home')                   # the gripper open
     push = 2.0 * config.gripper.grasp_detect
     for _ in range(3):
         c.set_measured_gripper(c.tick(lam, np.zeros((n, n))).gripper + push)
@@ -534,14 +544,11 @@ def test_an_object_as_wide_as_the_open_gripper_is_let_go_once_it_is_open(config,
     off = dataclasses.replace(config.gripper, release_radius=0.0)
     c = make(dataclasses.replace(config, gripper=off), library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    holding = HANDOVER_STATES.index('holding')
-    lam[holding, holding] = 1.0
-    c.reset(Q_HOME, gripper=0.0)
+    lam = closed_in_holding(c)
     c.set_measured_gripper(config.gripper.open)   # the object keeps the fingers wide open
     c.tick(lam, np.zeros((n, n)))
     assert c.holding_object
-    lam[holding, holding], lam[0, 0] = 0.0, 1.0   # home: the gripper opens fully
+    lam = in_state('home')                        # the gripper opens fully
     for _ in range(200):
         out = c.tick(lam, np.zeros((n, n)))
         c.set_measured_gripper(max(out.gripper, config.gripper.open))
@@ -635,8 +642,7 @@ def test_a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_clos
     """Fingers held apart while the command still falls are a grasp at once, not at the end."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    lam[HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('holding')] = 1.0
+    lam = in_state('holding')
     width, cmd, seen = 0.025, config.gripper.open, []
     for _ in range(150):
         c.set_measured_gripper(max(cmd, width))
@@ -651,10 +657,7 @@ def test_an_unknown_finger_opening_holds_no_object(config, library):
     """A measured opening of None or NaN is unknown: no object is held (the interlock is off)."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    holding = HANDOVER_STATES.index('holding')
-    lam[holding, holding] = 1.0
-    c.reset(Q_HOME, gripper=0.0)
+    lam = closed_in_holding(c)
     for unknown in (None, float('nan'), float('inf')):
         c.set_measured_gripper(0.025)
         c.tick(lam, np.zeros((n, n)))
@@ -677,10 +680,7 @@ def test_a_gripper_held_where_its_goal_is_is_not_blocked(config, library):
     """Holding the object with the command at its goal asks for no opening: no block."""
     c = make(config, library)
     n = len(HANDOVER_STATES)
-    lam = np.zeros((n, n))
-    holding = HANDOVER_STATES.index('holding')
-    lam[holding, holding] = 1.0
-    c.reset(Q_HOME, gripper=0.0)
+    lam = closed_in_holding(c)
     for _ in range(50):
         c.set_measured_gripper(0.025)
         out = c.tick(lam, np.zeros((n, n)))
@@ -698,14 +698,11 @@ def test_a_release_stopped_with_the_fingers_open_to_the_object_is_refused(config
     c = make(config, library)
     n = len(HANDOVER_STATES)
     width, detect = 0.025, config.gripper.grasp_detect
-    holding, home = HANDOVER_STATES.index('holding'), HANDOVER_STATES.index('home')
-    lam = np.zeros((n, n))
-    lam[holding, holding] = 1.0
-    c.reset(Q_HOME, gripper=0.0)
+    lam = closed_in_holding(c)
     c.set_measured_gripper(width)
     c.tick(lam, np.zeros((n, n)))
     assert c.holding_object
-    lam[holding, holding], lam[home, home] = 0.0, 1.0       # home: the gripper opens
+    lam = in_state('home')                                   # the gripper opens
     tcp = c.kin.fk(c.filter.p)[0]
     c.set_hand_positions(left=tcp, right=None)
     while c._gripper < width:
