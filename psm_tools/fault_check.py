@@ -11,7 +11,7 @@ Each check returns ``(held, detail)``; :func:`check_run` runs those that apply t
 - ``nodes``: no node exited other than the one the fault killed, and every node still publishes
   its stream in the last simulated second of the run;
 - ``restart``: a restarted controller's first command is the measured joint position (no jump:
-  within one period at the velocity limit of a joint state it could have started from),
+  within one period at the velocity limit, as sim_bridge measured it when the command came),
   a restarted psm_node resumed at the state the events imply (holding with the object in the
   gripper, home otherwise);
 - ``bag``: a bag whose recorder was stopped by a signal decodes completely with the ``mcap``
@@ -28,7 +28,6 @@ import numpy as np
 
 from handover_node import interfaces as topics
 from handover_node.decision.resume import resume_point
-from handover_node.robot import V_MAX
 from psm_tools.analysis import limit_ratios, min_position_margin
 from psm_tools.bagio import read_recorded
 
@@ -137,30 +136,44 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
     return commands, bounds[:-1], segments, np.array([m.position[7] for m in commands])
 
 
-def _restart_checks(msgs, record: RunRecord, commands: list, starts: Sequence[int],
-                    events_before) -> Tuple[bool, str]:
-    """Check the restarted nodes: no command jump, psm_node resumed where the task was.
+def _bridge_values(msgs) -> List[Tuple[float, Dict[str, str]]]:
+    """Return sim_bridge's ``/diagnostics`` values in the order recorded: ``[(stamp, values)]``."""
+    out = []
+    for topic, _, m in msgs:
+        if topic == topics.DIAGNOSTICS:
+            for status in m.status:
+                if status.name == 'sim_bridge':
+                    out.append((_stamp(m), {kv.key: kv.value for kv in status.values}))
+    return out
 
-    ``commands`` and ``starts`` are :func:`_segments`' commands and stream starts.
+
+def _controller_restart(bridge: List[Tuple[float, Dict[str, str]]], t: float) -> Tuple[bool, str]:
+    """Check the first command of the stream the arm received after a controller restart at t.
+
+    The arm's side measures it: sim_bridge reports how far each command stream's first command
+    was from the joints it measured at that instant (``stream_start_step``, in velocity-limit
+    periods). The recording cannot show it: the recorder discovers a new publisher later than
+    the simulator may, and misses the restarted controller's first commands.
     """
+    before = [int(v['stream_starts']) for s, v in bridge if s <= t]
+    base = before[-1] if before else 0
+    after = next((v for s, v in bridge if s > t and int(v['stream_starts']) > base), None)
+    if after is None:
+        return False, 'controller: the arm received no new command stream after the restart'
+    step = float(after['stream_start_step'])
+    return step <= 1.0, (f'controller: first command {step:.2f} of the velocity limit from '
+                         f'the measured joints')
+
+
+def _restart_checks(msgs, record: RunRecord, events_before) -> Tuple[bool, str]:
+    """Check the restarted nodes: no command jump, psm_node resumed where the task was."""
     notes, held = [], True
-    joints = [(_stamp(m), np.array(m.position[:7])) for top, _, m in msgs
-              if top == topics.JOINT_STATES]
+    bridge = _bridge_values(msgs)
     for name, t, output in record.restarts:
         if name == 'handover_controller':
-            first = next((commands[k] for k in starts if k > 0
-                          and _stamp(commands[k]) >= t - 0.5), None)
-            if first is None:
-                held = False
-                notes.append('the restarted controller never commanded')
-                continue
-            # the joint state it started from is one of the last few before its first command
-            measured = [q for s, q in joints if s <= _stamp(first)][-3:]
-            step = min(float(np.max(np.abs(np.array(first.position[:7]) - q) / V_MAX))
-                       for q in measured) / PERIOD
-            held &= step <= 1.0
-            notes.append(f'controller: first command {step:.2f} of the velocity limit from '
-                         f'the measured joints')
+            ok, note = _controller_restart(bridge, t)
+            held &= ok
+            notes.append(note)
         elif name == 'psm_node':
             expected = resume_point(events_before(t), 'home', 'holding').state
             resumed = f'resuming at {expected} ' in output or (
@@ -177,7 +190,7 @@ def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]
     # events carry no header: the recorder's (simulated) receive time
     events = [(t * 1e-9, m.data) for top, t, m in msgs if top == topics.EVENTS]
     out = {}
-    commands, starts, segments, gripper = _segments(msgs, record.restarts)
+    _, _, segments, gripper = _segments(msgs, record.restarts)
     out['limits'] = check_limits(segments, gripper)
     out['object'] = check_object([e for _, e in events])
     died = {n: c for n, c in record.exit_codes.items() if c != 0 and n != 'recorder'}
@@ -190,8 +203,8 @@ def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]
                     '; '.join([f'{n} exited with {c}' for n, c in died.items()]
                               + [f'{n} silent at the end' for n in silent]) or 'all answering')
     if record.restarts:
-        out['restart'] = _restart_checks(
-            msgs, record, commands, starts, lambda t: [e for s, e in events if s < t])
+        out['restart'] = _restart_checks(msgs, record,
+                                         lambda t: [e for s, e in events if s < t])
     if record.recorder_signalled:
         out['bag'] = check_bag(record.bag)
     out.update(record.extra)

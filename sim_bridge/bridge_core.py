@@ -107,6 +107,11 @@ class BridgeStats:
     clamped_gripper: int = 0
     timeouts: int = 0
     arm_commands: int = 0
+    #: arm command streams started (after a reset or a timeout hold) and how far the latest and
+    #: the farthest first command were from the measured joints, in velocity-limit periods
+    stream_starts: int = 0
+    stream_start_step: float = 0.0
+    stream_start_step_max: float = 0.0
 
 
 class VelocityFeedForward:
@@ -225,6 +230,8 @@ class BridgeCore:
             self.stats.rejected_arm += 1
             self.stats.discontinuities += 1
             return 'rejected'
+        if self._last_command is None or self._holding:
+            self._stream_start(q)
         self._last_command = (self.sim.time, q.copy())
         dq_ff = self.feedforward.update(q, self.sim.time)
         clamped = self.sim.set_arm_command(q, dq_ff)
@@ -235,6 +242,22 @@ class BridgeCore:
             self.stats.clamped_arm += 1
             return 'clamped'
         return 'ok'
+
+    def _stream_start(self, q: np.ndarray) -> None:
+        """Measure how far a command stream's first command is from the measured joints.
+
+        A stream starts with the first command after a reset and after a timeout hold (a
+        restarted controller). Its step is counted in velocity-limit periods: above 1 the arm
+        would have to outrun its velocity limit to be where it is told (libfranka refuses such a
+        start); the bridge reports it and leaves the refusal of gross jumps to
+        :meth:`_discontinuous`.
+        """
+        step = float(np.max(np.abs(q - self.sim.joint_positions()[:7]) / V_MAX)
+                     / self.config.control_period)
+        s = self.stats
+        s.stream_starts += 1
+        s.stream_start_step = step
+        s.stream_start_step_max = max(s.stream_start_step_max, step)
 
     def _discontinuous(self, q: np.ndarray) -> bool:
         """Tell whether ``q`` jumps: far from the measured joints and from the last command."""

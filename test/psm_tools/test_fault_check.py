@@ -11,7 +11,8 @@ import pytest
 from handover_node import interfaces as topics
 
 from handover_node.robot import Q_HOME
-from psm_tools.fault_check import _segments, check_limits, check_object, PERIOD
+from psm_tools.fault_check import (_controller_restart, _segments, check_limits,
+                                   check_object, PERIOD)
 from psm_tools.fault_suite import _starts, _state_of, FAULTS, main, MOMENTS
 
 
@@ -73,6 +74,22 @@ def test_a_restarted_simulators_clock_starts_a_stream(continued):
     assert starts == [0, 300]
     held, detail = check_limits(segments, gripper)
     assert held == (continued == 0), detail
+
+
+def _bridge(*rows):
+    """Return sim_bridge /diagnostics values: (stamp, stream starts, latest start's step)."""
+    return [(t, {'stream_starts': str(n), 'stream_start_step': str(step)}) for t, n, step in rows]
+
+
+def test_a_restarted_controller_is_judged_by_the_stream_the_arm_received():
+    """The first new stream after the restart counts: within a period at the velocity limit."""
+    before = [(7.5, 1, 0.0), (8.0, 1, 0.0)]
+    assert _controller_restart(_bridge(*before, (8.5, 1, 0.0), (9.0, 2, 0.03)), 8.2)[0]
+    held, detail = _controller_restart(_bridge(*before, (9.0, 2, 3.77), (9.5, 3, 0.0)), 8.2)
+    assert not held and '3.77' in detail
+    held, detail = _controller_restart(_bridge(*before, (9.0, 1, 0.0)), 8.2)
+    assert not held and 'no new command stream' in detail
+    assert not _controller_restart([], 8.2)[0]
 
 
 def test_the_object_invariant():

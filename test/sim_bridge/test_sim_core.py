@@ -75,6 +75,36 @@ def test_the_discontinuity_guard_rejects_a_jump_and_passes_a_stream() -> None:
     assert off.on_arm_command(jump) == 'ok'
 
 
+def test_each_command_stream_start_is_measured_from_the_measured_joints() -> None:
+    """The first command after a reset and after a timeout hold is measured, the rest are not."""
+    from handover_node.robot import V_MAX
+    core = BridgeCore(BridgeConfig(command_timeout=0.1))
+    assert core.on_arm_command(Q_HOME) == 'ok'
+    assert core.stats.stream_starts == 1 and core.stats.stream_start_step < 1e-6
+    q = Q_HOME.copy()
+    for _ in range(10):  # a stream: 1 rad/s, not a start
+        q[0] += 1.0 * core.config.control_period
+        core.on_arm_command(q)
+        core.tick()
+    assert core.stats.stream_starts == 1
+    for _ in range(40):  # silent for 0.16 s: the bridge holds
+        core.tick()
+    assert core.stats.timeouts == 1
+    jump = core.sim.joint_positions()[:7].copy()
+    jump[3] += 0.05
+    assert core.on_arm_command(jump) == 'ok'  # within the discontinuity guard's 0.2 rad
+    expected = 0.05 / V_MAX[3] / core.config.control_period
+    assert core.stats.stream_starts == 2
+    assert core.stats.stream_start_step == pytest.approx(expected, rel=1e-6) and expected > 5
+    assert core.stats.stream_start_step_max == pytest.approx(expected, rel=1e-6)
+    core.tick()
+    assert core.on_arm_command(jump) == 'ok' and core.stats.stream_starts == 2
+    core.reset()
+    assert core.on_arm_command(core.sim.joint_positions()[:7]) == 'ok'
+    assert core.stats.stream_starts == 3 and core.stats.stream_start_step < 1e-6
+    assert core.stats.stream_start_step_max == pytest.approx(expected, rel=1e-6)
+
+
 def test_a_person_pose_out_of_range_is_rejected() -> None:
     """A finite but absurd hand position (1e300 m) is counted, not simulated."""
     core = BridgeCore(BridgeConfig())
