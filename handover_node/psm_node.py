@@ -37,7 +37,8 @@ __all__ = ['PSMNode', 'main']
 
 #: Input name of the stage -> topic.
 _INPUT_TOPICS = {**topics.HUMAN_TOPICS, 'tcp': topics.TCP_POSE}
-#: Wall seconds to wait, once /handover/events has a publisher, for its transient-local events.
+#: Wall seconds without a new event, once the history of /handover/events has begun to come in,
+#: after which it is taken as read.
 _RESUME_SETTLE = 0.2
 
 
@@ -78,6 +79,7 @@ class PSMNode(Node):
         self.rate = values['rate']
         self.executor_kind = values['executor']
         self._events: list = []  # the run's /handover/events, oldest first
+        self._event_wall = 0.0  # time.monotonic() of the latest event
         self._live_events = False  # the history has been read; new events come in now
         self.resumed = self._resume(values['resume_timeout'])
 
@@ -125,10 +127,15 @@ class PSMNode(Node):
             f'{len(self.core.states)} states, {n_edges} transitions, {self.rate:g} Hz')
 
     def _resume(self, timeout: float):
-        """Read the run's events for up to ``timeout`` s and resume the task where they left it.
+        """Read the run's events and resume the task where they left it.
 
         Before the publishers exist, so that nothing waiting for psm_node (the bridge's start)
-        starts before it knows its state. Returns the ResumePoint, or None without events.
+        starts before it knows its state. It waits up to ``timeout`` s for a publisher of the
+        events, then up to ``timeout`` s more for their history: a reliable writer that has
+        not matched this reader yet when the reader matched it sends the history only at its
+        next heartbeat (3 s in Fast DDS), so the first events may come well after the match.
+        The history is read once :data:`_RESUME_SETTLE` passes without a new event. Returns
+        the ResumePoint, or None without events.
         """
         if timeout <= 0.0:
             return None
@@ -137,22 +144,28 @@ class PSMNode(Node):
         self.subs_events = sub  # kept: a later reset of the world starts the task again
         executor = SingleThreadedExecutor(context=self.context)
         executor.add_node(self)
+        start = time.monotonic()
+        matched = None
         try:
-            deadline = time.monotonic() + timeout
-            matched = None
-            while time.monotonic() < deadline:
+            while True:
+                now = time.monotonic()
+                if matched is None and now - start >= timeout:
+                    break  # no publisher
+                if matched is not None and (
+                        now - matched >= timeout or events
+                        and now - max(matched, self._event_wall) >= _RESUME_SETTLE):
+                    break  # the history never came, or it has come
                 executor.spin_once(timeout_sec=0.02)
                 if matched is None and sub.get_publisher_count() > 0:
                     matched = time.monotonic()
-                if matched is not None and time.monotonic() - matched >= _RESUME_SETTLE:
-                    break
         finally:
             executor.remove_node(self)
             executor.shutdown()
         self._live_events = True
         if not events:
-            self.get_logger().info(f'psm_node: starting at home (no {topics.EVENTS} within '
-                                   f'{timeout:g} s)')
+            why = (f'no publisher of {topics.EVENTS} within {timeout:g} s' if matched is None
+                   else f'its publisher sent no {topics.EVENTS} within {timeout:g} s')
+            self.get_logger().info(f'psm_node: starting at home ({why})')
             return None
         point = self.core.resume(events)
         self.get_logger().info(f'psm_node: resuming at {point.state} ({point.reason}) after '
@@ -162,6 +175,7 @@ class PSMNode(Node):
     def _on_event(self, msg: String) -> None:
         """Keep the run's events; a reset of the world (a new simulator) restarts the task."""
         self._events.append(msg.data)
+        self._event_wall = time.monotonic()
         # a reset that opens the history (a late-discovered publisher's first event) is no news
         if self._live_events and msg.data == topics.EVENT_RESET and len(self._events) > 1:
             point = self.core.resume(self._events)

@@ -16,6 +16,7 @@ from handover_node.interfaces import LEFT_HAND, RELEASE_REFUSED as RELEASE_REFUS
 from handover_node.ros.psm_messages import matrix_from_msg
 from handover_node.ros.qos import LATCHED_QOS, SENSOR_QOS
 from std_msgs.msg import Bool
+from psm_tools.procs import NodeProcess
 from psm_tools.waiting import wait_for
 
 from psm_node_fixtures import Harness, Person, pose_msg, psm_node_cmd, start_psm_node  # noqa: E402
@@ -245,7 +246,6 @@ def test_a_node_that_fails_to_start_shows_its_log_and_is_stopped():
 
 def test_params_file_is_loaded(repo_root):
     """``--ros-args --params-file config/psm_node.yaml`` starts the node with those values."""
-    from psm_tools.procs import NodeProcess
     cmd = psm_node_cmd() + ['--params-file', str(repo_root / 'config' / 'psm_node.yaml'),
                             '-p', 'rate:=300.0']
     proc = NodeProcess(cmd, name='psm_node_params')
@@ -253,3 +253,35 @@ def test_params_file_is_loaded(repo_root):
         assert proc.wait_for_output('300 Hz', timeout=20.0), proc.output
     finally:
         proc.stop()
+
+
+@pytest.mark.parametrize('late', [None, 1.0])
+def test_a_started_node_reads_an_event_history_that_comes_after_the_match(late):
+    """History 1 s after the match (a writer's next heartbeat) is read; no history: home.
+
+    A reliable writer that has not matched the new reader when the reader matched it sends its
+    transient-local history only later; psm_node must wait for it, not start at ``home``.
+    """
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import String
+    from handover_node.interfaces import EVENTS
+    from handover_node.ros.qos import EVENTS_QOS
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node('psm_test_events', context=context)
+    pub = node.create_publisher(String, EVENTS, EVENTS_QOS)
+    proc = NodeProcess(psm_node_cmd('resume_timeout:=3.0'), name='psm_node_late_events')
+    try:
+        assert wait_for(lambda: pub.get_subscription_count() > 0, 20.0), proc.output
+        if late is not None:
+            time.sleep(late)
+            for event in ('reset', 'grasped'):
+                pub.publish(String(data=event))
+        expected = ('resuming at holding ' if late is not None
+                    else 'its publisher sent no /handover/events within 3 s')
+        assert proc.wait_for_output(expected, timeout=20.0), proc.output
+    finally:
+        proc.stop()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
