@@ -16,8 +16,12 @@ half-way when the person's hand (with the object) leaves the gripper.
 
 The controller asks for a *tempo* κ in (0, 1] (:mod:`handover_node.motion.tempo`): each tick
 advances the dynamics by ``κ dt``, a time scaling that slows the phases where the arm could not
-follow them, without changing where Λ and Φ go. A tempo older than :data:`TEMPO_TIMEOUT` counts
-as 1 (no controller, or one that no longer asks).
+follow them, without changing where Λ and Φ go. Until a controller has asked, the tempo is 1 (a
+controller of another kind, or none). A tempo older than :data:`TEMPO_TIMEOUT` is 0: the
+controller that asked has gone silent (killed, frozen), the arm stands held by the robot's own
+command timeout, and a task that went on without it would leave the arm behind (a grasp passed
+while the arm stood, a release begun away from the hand). The dynamics wait, as the arm does,
+until the controller asks again.
 """
 
 from __future__ import annotations
@@ -44,7 +48,7 @@ _COMMIT = {'decisiveness': 1.0}
 BEHAVIOURS = {'psm': 'continuous', 'fsm': 'hybrid', 'fsm_timeout': 'hybrid'}
 #: What a pose's time is for staleness: when it arrived, or its header stamp.
 STAMP_SOURCES = ('arrival', 'header')
-#: s: a tempo the controller has not renewed for this long counts as 1 (full tempo).
+#: s: a tempo the controller has not renewed for this long is 0 (the dynamics wait for it).
 TEMPO_TIMEOUT = 0.5
 
 
@@ -316,9 +320,11 @@ class HandoverPSM:
         self._pending.append((arrival, self.set_tempo, (tempo, arrival)))
 
     def tempo(self, now: float) -> float:
-        """Return the tempo in force at ``now`` (1 once it is older than TEMPO_TIMEOUT)."""
-        if not now - self._tempo_stamp <= TEMPO_TIMEOUT:
+        """Return the tempo in force at ``now``: 1 before any, 0 once older than TEMPO_TIMEOUT."""
+        if self._tempo_stamp == -math.inf:
             return 1.0
+        if not now - self._tempo_stamp <= TEMPO_TIMEOUT:
+            return 0.0
         return self._tempo
 
     def receive_release_refused(self, refused: bool, arrival: float) -> None:
@@ -445,7 +451,7 @@ class HandoverPSM:
         dt = min(float(dt), self.max_dt)
         psm = self.psm
         tempo = self.tempo(self.now)
-        if dt > 0.0:
+        if dt > 0.0 and tempo > 0.0:
             psm.step(dt * tempo)
         lam, phi, st = psm.outputs()
         if self.exact_phase_velocity:

@@ -13,7 +13,7 @@ import yaml
 
 from handover_node.decision.cues import CUE_NAMES
 from handover_node.decision.config import HandoverConfig, load_handover_config
-from handover_node.decision.handover_psm import HandoverPSM
+from handover_node.decision.handover_psm import HandoverPSM, TEMPO_TIMEOUT
 from handover_node.errors import ConfigError
 from sim_bridge.person import hand_position, TORSO_HEIGHT
 from handover_node.quaternions import yaw_to_quat_xyzw
@@ -700,11 +700,22 @@ def test_the_tempo_scales_the_time_of_the_dynamics():
     assert 0.2 < slow < full - 0.05
 
 
-def test_a_tempo_not_renewed_lapses_to_full_tempo():
-    r = Run()
-    r.psm.set_tempo(0.25, 0.0)
-    assert r.psm.tempo(0.1) == 0.25
-    assert r.psm.tempo(0.6) == 1.0
+def test_a_controller_that_goes_silent_stops_the_dynamics_until_it_asks_again():
+    """Full tempo before any controller; 0 once its tempo is TEMPO_TIMEOUT old; on again after."""
+    assert Run().psm.tempo(100.0) == 1.0
+    r = mid_reach(0.2)
+    t0 = r.t
+    r.psm.set_tempo(1.0, t0)
+    assert r.psm.tempo(t0 + TEMPO_TIMEOUT) == 1.0
+    assert r.psm.tempo(t0 + TEMPO_TIMEOUT + 0.01) == 0.0
+    r.run(lambda t: person(left=1.0), t0 + TEMPO_TIMEOUT)
+    phase = float(r.phase('holding->offer_left')[-1])
+    assert phase > 0.2
+    r.run(lambda t: person(left=1.0), t0 + 3.0)  # silent for 2.5 s: the reach waits
+    assert float(r.phase('holding->offer_left')[-1]) == pytest.approx(phase, abs=0.01)
+    r.psm.set_tempo(1.0, r.t)  # asked again: the reach goes on
+    r.run(lambda t: person(left=1.0), r.t + 0.3)
+    assert float(r.phase('holding->offer_left')[-1]) > phase + 0.1
 
 
 @pytest.mark.parametrize('bad', [0.0, -0.5, 1.5, math.nan, math.inf])
