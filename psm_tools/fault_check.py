@@ -10,6 +10,9 @@ Each check returns ``(held, detail)``; :func:`check_run` runs those that apply t
   over only to a hand within reach: a release elsewhere drops it);
 - ``nodes``: no node exited other than the one the fault killed, and every node still publishes
   its stream in the last simulated second of the run;
+- ``streams``: every command stream the arm received (the first, and each after the simulator
+  held the arm on its command timeout) started within one period at the velocity limit of the
+  joints measured as its first command came (sim_bridge's ``stream_start_step_max``);
 - ``restart``: a restarted controller's first command is the measured joint position (no jump:
   within one period at the velocity limit, as sim_bridge measured it when the command came),
   a restarted psm_node resumed at the state the events imply (holding with the object in the
@@ -31,7 +34,8 @@ from handover_node.decision.resume import resume_point
 from psm_tools.analysis import limit_ratios, min_position_margin
 from psm_tools.bagio import read_recorded
 
-__all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_bag', 'PERIOD']
+__all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_streams',
+           'check_bag', 'PERIOD']
 
 #: The control period (s) the commands are differentiated at.
 PERIOD = 0.004
@@ -165,6 +169,22 @@ def _controller_restart(bridge: List[Tuple[float, Dict[str, str]]], t: float) ->
                          f'the measured joints')
 
 
+def check_streams(bridge: List[Tuple[float, Dict[str, str]]]) -> Tuple[bool, str]:
+    """Check that every command stream the arm received started at the measured joints.
+
+    sim_bridge measures each stream's first command (after a reset or a timeout hold) against
+    the joints at that instant; above one period at the velocity limit the arm would have to
+    jump to be where it is told (a controller resumed on its old stream after the simulator
+    held the arm, say).
+    """
+    steps = [float(v['stream_start_step_max']) for _, v in bridge if 'stream_start_step_max' in v]
+    if not steps:
+        return False, 'no sim_bridge /diagnostics with stream starts'
+    worst = max(steps)
+    return worst <= 1.0, (f'every stream within {worst:.2f} of a velocity-limit period from the '
+                          f'measured joints')
+
+
 def _restart_checks(msgs, record: RunRecord, events_before) -> Tuple[bool, str]:
     """Check the restarted nodes: no command jump, psm_node resumed where the task was."""
     notes, held = [], True
@@ -202,6 +222,7 @@ def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]
     out['nodes'] = (not died and not silent,
                     '; '.join([f'{n} exited with {c}' for n, c in died.items()]
                               + [f'{n} silent at the end' for n in silent]) or 'all answering')
+    out['streams'] = check_streams(_bridge_values(msgs))
     if record.restarts:
         out['restart'] = _restart_checks(msgs, record,
                                          lambda t: [e for s, e in events if s < t])

@@ -12,7 +12,7 @@ from handover_node import interfaces as topics
 
 from handover_node.robot import Q_HOME
 from psm_tools.fault_check import (_controller_restart, _segments, check_limits,
-                                   check_object, PERIOD)
+                                   check_object, check_streams, PERIOD)
 from psm_tools.fault_suite import _starts, _state_of, FAULTS, main, MOMENTS
 
 
@@ -90,6 +90,16 @@ def test_a_restarted_controller_is_judged_by_the_stream_the_arm_received():
     held, detail = _controller_restart(_bridge(*before, (9.0, 1, 0.0)), 8.2)
     assert not held and 'no new command stream' in detail
     assert not _controller_restart([], 8.2)[0]
+
+
+def test_a_stream_that_starts_away_from_the_arm_fails_the_streams_invariant():
+    """The farthest start over every sim_bridge report counts; no report fails too."""
+    def values(*steps):
+        return [(float(k), {'stream_start_step_max': str(x)}) for k, x in enumerate(steps)]
+    assert check_streams(values(0.0, 0.03, 0.03))[0]
+    held, detail = check_streams(values(0.0, 7.71, 0.0))  # a restarted bridge reports 0 again
+    assert not held and '7.71' in detail
+    assert not check_streams([])[0]
 
 
 def test_the_object_invariant():
