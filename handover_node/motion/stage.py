@@ -36,7 +36,7 @@ INPUTS = ('graph', 'psm', 'joint_states', 'left_hand', 'right_hand', 'cues')
 RESYNC_ERROR = 0.3
 #: The tempo goes out to the PSM when it changed by more than this (and every gripper_refresh).
 TEMPO_RESOLUTION = 0.002
-_TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout', 'command_timeout')
+_TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,11 +52,6 @@ class StageConfig:
     hand_timeout : float
         A hand pose older than this (s) is no longer a target (its offer goal returns to the
         default pose).
-    command_timeout : float
-        The robot's own command timeout (s; sim_bridge's ``command_timeout``): after a gap in
-        the ticks longer than this (the node frozen or starved) the robot has held the arm
-        where it was, so the command stream starts again at the measured joints instead of
-        going on from its last command.
     tcp_pose_rate : float
         Rate (Hz) of the TCP pose output, at most ``rate``.
     gripper_refresh : float
@@ -69,7 +64,6 @@ class StageConfig:
     psm_timeout: float = 0.1
     joint_state_timeout: float = 0.1
     hand_timeout: float = 0.5
-    command_timeout: float = 0.5
     tcp_pose_rate: float = 50.0
     gripper_refresh: float = 0.1
 
@@ -312,11 +306,9 @@ class ControllerStage:
             return ControllerStep(None, tcp, None, self.hold_reason)
         if self.last is None:  # the first command starts at the measured joints
             core.reset(self._q, self._dq, gripper=self._finger)
-        elif self._jumped or elapsed > self.config.command_timeout:
-            # the measured joints jumped (a restarted robot or simulator), or the ticks stopped
-            # for longer than the robot waits before it holds the arm (this node frozen): a
-            # stream continued from the old commands would be a jump, so it starts again where
-            # the arm is
+        elif self._jumped:
+            # the measured joints jumped (a restarted robot or simulator): a stream continued
+            # from the old commands would be a jump too, so it starts again where the arm is
             core.reset(self._q, self._dq, gripper=self._finger)
             self.resyncs += 1
         self._jumped = False

@@ -153,37 +153,6 @@ def test_after_the_clock_goes_back_nothing_until_a_joint_state_of_the_new_clock(
         assert np.all(v <= stage.core.filter.limits.v_max + 1e-9)
 
 
-@pytest.mark.parametrize('gap', [0.5, 1.5])
-def test_after_a_gap_longer_than_the_robots_command_timeout_the_stream_starts_at_the_arm(
-        library, gap):
-    """Frozen for 1.5 s (the robot held the arm): commands start at the measured joints.
-
-    A gap of exactly the command timeout (0.5 s) continues the stream from its last command.
-    """
-    stage = make(library)
-    reach = (lambda t: edge('home', 'at_object', min(t / 1.5, 1.0), 1 / 1.5))
-    run(stage, 0.0, 150, psm=reach)
-    t = 1.0  # a tick at a time that 1.0 + gap hits exactly
-    stage.on_joint_state(stage.last.q_cmd, np.zeros(7), 0.04, t)
-    stage.on_psm(*reach(t), t)
-    stage.tick(t)
-    last = stage.last.q_cmd.copy()
-    held = last.copy()
-    held[1] -= 0.05  # where the robot held the arm, away from the last command
-    t += gap
-    stage.on_joint_state(held, np.zeros(7), 0.04, t)
-    stage.on_psm(*reach(t), t)
-    step = stage.tick(t)
-    if gap > stage.config.command_timeout:
-        assert stage.resyncs == 1
-        assert np.max(np.abs(step.output.q_cmd - held)) / DT <= (
-            stage.core.filter.limits.v_max[1] + 1e-9)
-    else:
-        assert stage.resyncs == 0
-        assert np.all(np.abs(step.output.q_cmd - last) / DT
-                      <= stage.core.filter.limits.v_max + 1e-9)
-
-
 def test_a_change_of_exactly_the_resync_error_is_no_jump(library):
     """Only a change of the measured joints by more than RESYNC_ERROR restarts the stream."""
     stage = make(library)
