@@ -15,6 +15,7 @@ handover_controller:
     psm_timeout: 0.1                # s, older Lambda/Phi: decelerate to a hold
     joint_state_timeout: 0.1        # s, older /joint_states: decelerate to a hold
     hand_timeout: 0.5               # s, older hand pose: dropped as a target (default offer)
+    command_timeout: 0.5            # s, the robot's: after a longer gap in the ticks, start at the measured joints
     diagnostics_period: 1.0         # s, wall time
     executor: events                # events (rclpy EventsExecutor, less CPU) | single
     wait_for_psm: true              # on /clock: a due tick waits for that instant's Lambda/Phi, cues, joints

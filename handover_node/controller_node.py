@@ -205,8 +205,8 @@ class HandoverControllerNode(Node):
         except InputRejected as exc:
             self._reject('joint_states', exc)
             return
-        self.stage.on_joint_state(q, dq, finger, self._now())
         self._joints_stamp = _stamp_ns(msg)
+        self.stage.on_joint_state(q, dq, finger, self._now(), stamp=self._joints_stamp * 1e-9)
         self._maybe_ready()
 
     def _on_hand(self, side: str, msg: PoseStamped) -> None:
@@ -309,6 +309,7 @@ class HandoverControllerNode(Node):
         if self.ticker.wait_for_inputs:
             values['tick.on_inputs'] = self.ticker.on_inputs
             values['tick.late'] = self.ticker.late
+            values['tick.stale'] = self.ticker.stale
         self._diag_ticks = 0
         if self.graph_error:
             level, message = DiagnosticStatus.ERROR, f'graph rejected: {self.graph_error}'

@@ -33,12 +33,15 @@ from handover_node import interfaces as topics
 from handover_node.decision.resume import resume_point
 from psm_tools.analysis import limit_ratios, min_position_margin
 from psm_tools.bagio import read_recorded
+from sim_bridge.bridge_core import BridgeConfig
 
 __all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_streams',
            'check_bag', 'PERIOD']
 
 #: The control period (s) the commands are differentiated at.
 PERIOD = 0.004
+#: s: sim_bridge's command timeout, after which it holds the arm.
+COMMAND_TIMEOUT = BridgeConfig().command_timeout
 #: The stream each node publishes on every tick (what "still answering" means for it).
 ANSWERS = {'psm_node': topics.NAMED, 'handover_controller': topics.DESIRED_JOINT_STATES,
            'sim_bridge': topics.JOINT_STATES, 'human_sim': topics.TORSO}
@@ -120,7 +123,8 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
     A new stream starts where a restarted controller took over (the restart time is the
     monitor's view of the clock, a little behind the killed process's last tick: the longest
     pause, of at least :data:`RESTART_GAP`, from just before it on) and where the stamps go back
-    by more than a period (a restarted simulator's new clock; ``msgs`` in the order received).
+    by more than a period (a restarted simulator's new clock; ``msgs`` in the order received),
+    and after a pause longer than the simulator's command timeout (it held the arm).
     Returns the commands, the streams' first indices, the streams and the gripper commands.
     """
     cuts = sorted(t for name, t, _ in restarts if name == 'handover_controller')
@@ -134,6 +138,9 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
         if window:
             starts.add(max(window, key=lambda i: stamps[i] - stamps[i - 1]))
     starts |= {i for i in range(1, len(stamps)) if stamps[i] < stamps[i - 1] - PERIOD}
+    # a pause longer than the simulator's command timeout: it held the arm, and the commands
+    # after it are a new stream to the arm (checked by ``streams`` against the measured joints)
+    starts |= {i for i in range(1, len(stamps)) if stamps[i] - stamps[i - 1] > COMMAND_TIMEOUT}
     bounds = sorted(starts) + [len(commands)]
     segments = [np.array([list(m.position[:7]) for m in commands[a:b]],
                          dtype=float).reshape(-1, 7) for a, b in zip(bounds, bounds[1:])]

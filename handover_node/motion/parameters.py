@@ -16,7 +16,7 @@ __all__ = ['SPECS', 'TIMEOUTS', 'stage_config', 'build_motion']
 
 _D = StageConfig()
 #: The timeouts, changeable at run time.
-TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout')
+TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout', 'command_timeout')
 SPECS: List[ParameterSpec] = [
     ParameterSpec('rate', _D.rate, 'Command rate (Hz); sets the limit filter tick (at most '
                   '0.1 s)', range=(10.0, 2000.0)),
@@ -49,6 +49,10 @@ SPECS: List[ParameterSpec] = [
                   'Joint states older than this: hold (s)', read_only=False, range=(1e-3, 60.0)),
     ParameterSpec('hand_timeout', _D.hand_timeout, 'Hand pose older than this: dropped (s)',
                   read_only=False, range=(1e-3, 60.0)),
+    ParameterSpec('command_timeout', _D.command_timeout,
+                  "The robot's command timeout (s): after a longer gap in the ticks the robot "
+                  'has held the arm, and the commands start again at the measured joints',
+                  read_only=False, range=(1e-3, 60.0)),
 ]
 
 
@@ -58,6 +62,7 @@ def stage_config(values: Mapping[str, Any]) -> StageConfig:
     return StageConfig(rate=float(v['rate']), psm_timeout=float(v['psm_timeout']),
                        joint_state_timeout=float(v['joint_state_timeout']),
                        hand_timeout=float(v['hand_timeout']),
+                       command_timeout=float(v['command_timeout']),
                        tcp_pose_rate=float(v['tcp_pose_rate']),
                        gripper_refresh=float(v['gripper_refresh']))
 

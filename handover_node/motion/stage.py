@@ -36,7 +36,7 @@ INPUTS = ('graph', 'psm', 'joint_states', 'left_hand', 'right_hand', 'cues')
 RESYNC_ERROR = 0.3
 #: The tempo goes out to the PSM when it changed by more than this (and every gripper_refresh).
 TEMPO_RESOLUTION = 0.002
-_TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout')
+_TIMEOUTS = ('psm_timeout', 'joint_state_timeout', 'hand_timeout', 'command_timeout')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +52,11 @@ class StageConfig:
     hand_timeout : float
         A hand pose older than this (s) is no longer a target (its offer goal returns to the
         default pose).
+    command_timeout : float
+        The robot's own command timeout (s; sim_bridge's ``command_timeout``): after a gap in
+        the ticks longer than this (the node frozen or starved) the robot has held the arm
+        where it was, so the command stream starts again at the measured joints, from the first
+        joint state stamped after the gap, instead of going on from its last command.
     tcp_pose_rate : float
         Rate (Hz) of the TCP pose output, at most ``rate``.
     gripper_refresh : float
@@ -64,6 +69,7 @@ class StageConfig:
     psm_timeout: float = 0.1
     joint_state_timeout: float = 0.1
     hand_timeout: float = 0.5
+    command_timeout: float = 0.5
     tcp_pose_rate: float = 50.0
     gripper_refresh: float = 0.1
 
@@ -166,6 +172,10 @@ class ControllerStage:
         #: ticks that restarted the limit filter from the measured joints (RESYNC_ERROR)
         self.resyncs = 0
         self._jumped = False  # the measured joints jumped since the last tick
+        self._joints_stamp = -math.inf  # the latest joint state's own time
+        #: the time of the last tick before a gap longer than the robot's command timeout (None:
+        #: no gap); the stream restarts at the arm if the robot went that long without commands
+        self._resume_from: Optional[float] = None
 
     # --- configuration --------------------------------------------------------------------------
     def set_timeouts(self, **timeouts: float) -> None:
@@ -226,11 +236,16 @@ class ControllerStage:
         self._arrival['psm'] = now
 
     def on_joint_state(self, q: np.ndarray, dq: Optional[np.ndarray], finger: Optional[float],
-                       now: float) -> None:
-        """Take the measured arm joints (7,), their velocities and the finger opening (m)."""
+                       now: float, stamp: Optional[float] = None) -> None:
+        """Take the measured arm joints (7,), their velocities and the finger opening (m).
+
+        ``stamp`` is the joint state's own time (its header; ``now`` if not given): a node that
+        was stopped receives the joint states queued meanwhile late, stamped when measured.
+        """
         if self._q is not None and np.max(np.abs(q - self._q)) > RESYNC_ERROR:
             self._jumped = True
         self._q, self._dq = q, dq
+        self._joints_stamp = now if stamp is None else float(stamp)
         if finger is not None:
             self._finger = finger
         self._arrival['joint_states'] = now
@@ -304,6 +319,22 @@ class ControllerStage:
         if core is None:
             self.hold_reason = 'waiting for /psm/graph'
             return ControllerStep(None, tcp, None, self.hold_reason)
+        if self.last is not None and elapsed > self.config.command_timeout \
+                and self._resume_from is None:
+            self._resume_from = now - elapsed  # the last tick before the gap
+        if self._resume_from is not None:
+            if now - self._joints_stamp > self.config.joint_state_timeout:
+                # the joint states queued while this node was stopped: the arm has moved on
+                # since (or been held), so nothing goes out until one measured after the gap
+                self.hold_reason = 'resuming: waiting for /joint_states of now'
+                return ControllerStep(None, tcp, None, self.hold_reason)
+            if self._joints_stamp - self._resume_from > self.config.command_timeout:
+                # the robot went without commands for longer than it waits: it held the arm
+                core.reset(self._q, self._dq, gripper=self._finger)
+                self._jumped = False
+                self.resyncs += 1
+            # else the clock alone jumped (the joints kept coming): the stream goes on
+            self._resume_from = None
         if self.last is None:  # the first command starts at the measured joints
             core.reset(self._q, self._dq, gripper=self._finger)
         elif self._jumped:

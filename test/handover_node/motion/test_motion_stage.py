@@ -153,6 +153,58 @@ def test_after_the_clock_goes_back_nothing_until_a_joint_state_of_the_new_clock(
         assert np.all(v <= stage.core.filter.limits.v_max + 1e-9)
 
 
+def _reach_to_one_second(library):
+    """Return a stage mid-reach whose last tick is at exactly 1 s, and the reach's inputs."""
+    stage = make(library)
+    reach = (lambda t: edge('home', 'at_object', min(t / 1.5, 1.0), 1 / 1.5))
+    run(stage, 0.0, 150, psm=reach)
+    stage.on_joint_state(stage.last.q_cmd, np.zeros(7), 0.04, 1.0)
+    stage.on_psm(*reach(1.0), 1.0)
+    stage.tick(1.0)
+    return stage, reach
+
+
+@pytest.mark.parametrize('gap', [0.5, 1.5])
+def test_after_a_gap_longer_than_the_robots_command_timeout_the_stream_starts_at_the_arm(
+        library, gap):
+    """Frozen for 1.5 s: nothing on the queued joints, then the held arm's joints start it.
+
+    A gap of exactly the command timeout (0.5 s) continues the stream from its last command.
+    """
+    stage, reach = _reach_to_one_second(library)
+    last = stage.last.q_cmd.copy()
+    held = last.copy()
+    held[1] -= 0.05  # where the robot held the arm, away from the last command
+    t = 1.0 + gap
+    stage.on_joint_state(last, np.zeros(7), 0.04, t, stamp=1.0 + DT)  # queued during the gap
+    stage.on_psm(*reach(t), t)
+    step = stage.tick(t)
+    v_max = stage.core.filter.limits.v_max
+    if gap > stage.config.command_timeout:
+        assert step.output is None and stage.hold_reason.startswith('resuming')
+        stage.on_joint_state(held, np.zeros(7), 0.04, t + DT, stamp=t)
+        step = stage.tick(t + DT)
+        assert stage.resyncs == 1
+        assert np.all(np.abs(step.output.q_cmd - held) / DT <= v_max + 1e-9)
+    else:
+        assert stage.resyncs == 0
+        assert np.all(np.abs(step.output.q_cmd - last) / DT <= v_max + 1e-9)
+
+
+def test_a_clock_that_jumps_ahead_once_does_not_restart_the_stream(library):
+    """A tick 2 s ahead sends nothing; the joints kept coming, so the stream goes on after it."""
+    stage, reach = _reach_to_one_second(library)
+    last = stage.last.q_cmd.copy()
+    stage.on_joint_state(last, np.zeros(7), 0.04, 3.0, stamp=1.0)
+    assert stage.tick(3.0).output is None  # the joints are 2 s old at the jumped clock
+    stage.on_joint_state(last, np.zeros(7), 0.04, 1.0 + DT, stamp=1.0 + DT)
+    stage.on_psm(*reach(1.0 + DT), 1.0 + DT)
+    step = stage.tick(1.0 + 2 * DT)
+    assert stage.resyncs == 0 and step.output is not None
+    assert np.all(np.abs(step.output.q_cmd - last) / DT
+                  <= stage.core.filter.limits.v_max + 1e-9)
+
+
 def test_a_change_of_exactly_the_resync_error_is_no_jump(library):
     """Only a change of the measured joints by more than RESYNC_ERROR restarts the stream."""
     stage = make(library)
