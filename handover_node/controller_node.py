@@ -206,7 +206,9 @@ class HandoverControllerNode(Node):
             self._reject('joint_states', exc)
             return
         self._joints_stamp = _stamp_ns(msg)
-        self.stage.on_joint_state(q, dq, finger, self._now(), stamp=self._joints_stamp * 1e-9)
+        # an unstamped joint state (stamp 0) counts as measured when it arrived
+        stamp = self._joints_stamp * 1e-9 if self._joints_stamp else None
+        self.stage.on_joint_state(q, dq, finger, self._now(), stamp=stamp)
         self._maybe_ready()
 
     def _on_hand(self, side: str, msg: PoseStamped) -> None:
@@ -309,7 +311,6 @@ class HandoverControllerNode(Node):
         if self.ticker.wait_for_inputs:
             values['tick.on_inputs'] = self.ticker.on_inputs
             values['tick.late'] = self.ticker.late
-            values['tick.stale'] = self.ticker.stale
         self._diag_ticks = 0
         if self.graph_error:
             level, message = DiagnosticStatus.ERROR, f'graph rejected: {self.graph_error}'

@@ -176,6 +176,7 @@ class ControllerStage:
         #: the time of the last tick before a gap longer than the robot's command timeout (None:
         #: no gap); the stream restarts at the arm if the robot went that long without commands
         self._resume_from: Optional[float] = None
+        self._resumed_at = -math.inf
 
     # --- configuration --------------------------------------------------------------------------
     def set_timeouts(self, **timeouts: float) -> None:
@@ -319,16 +320,19 @@ class ControllerStage:
         if core is None:
             self.hold_reason = 'waiting for /psm/graph'
             return ControllerStep(None, tcp, None, self.hold_reason)
-        if self.last is not None and elapsed > self.config.command_timeout \
-                and self._resume_from is None:
-            self._resume_from = now - elapsed  # the last tick before the gap
+        timeout = self.config.command_timeout
+        if self.last is not None and elapsed > timeout and self._resume_from is None:
+            self._resume_from, self._resumed_at = now - elapsed, now  # the gap's two ends
         if self._resume_from is not None:
-            if now - self._joints_stamp > self.config.joint_state_timeout:
+            if now - self._joints_stamp > self.config.joint_state_timeout \
+                    and now - self._resumed_at <= timeout:
                 # the joint states queued while this node was stopped: the arm has moved on
                 # since (or been held), so nothing goes out until one measured after the gap
+                # (for at most the command timeout: joint states stamped on another clock)
                 self.hold_reason = 'resuming: waiting for /joint_states of now'
                 return ControllerStep(None, tcp, None, self.hold_reason)
-            if self._joints_stamp - self._resume_from > self.config.command_timeout:
+            if self._joints_stamp - self._resume_from > timeout \
+                    or now - self._joints_stamp > self.config.joint_state_timeout:
                 # the robot went without commands for longer than it waits: it held the arm
                 core.reset(self._q, self._dq, gripper=self._finger)
                 self._jumped = False

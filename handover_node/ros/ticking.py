@@ -13,9 +13,7 @@ A ticker on simulated time can also *wait for its inputs* (``wait_for_inputs=Tru
 is held until the node calls :meth:`Ticker.inputs_ready` (the inputs of that instant have
 arrived) or, at the latest, until the next clock step, where it runs late, for the instant it was
 due (:attr:`Ticker.tick_ns`: a late tick is stamped with its own time, never with the next
-tick's). If that next step is more than a period later (the process was stopped, or the clock
-jumped), the held tick is dropped (:attr:`Ticker.stale`): run then, it would act on the world of
-an instant long past. Two nodes ticking on
+tick's). Two nodes ticking on
 the same ``/clock`` then form a pipeline that takes one step, not two: the controller's tick at
 ``t`` uses the activations that psm_node computed at ``t``, as in the lock-step runner, instead
 of racing them and using those of ``t - period``.
@@ -116,8 +114,6 @@ class Ticker:
         #: ticks that ran on their inputs / late at the next clock step (wait_for_inputs)
         self.on_inputs = 0
         self.late = 0
-        #: held ticks dropped because the clock had moved on by more than a period
-        self.stale = 0
         #: wall-clock intervals between consecutive ticks (s)
         self.periods = TickTimes()
         self._last_wall: float = -1.0
@@ -135,12 +131,8 @@ class Ticker:
         """Tick when due now that the node clock moved to ``now_ns`` (or hold the tick)."""
         if self._held:  # the inputs of the last step never came: run that tick now, late
             self._held = False
-            if now_ns - self._due_ns <= self.grid.period_ns:
-                self.late += 1
-                self._run()
-            else:  # the clock has moved on by more than a period (this process was stopped):
-                self.stale += 1  # a tick for then would act on the world of then; dropped
-                self._due_ns = None
+            self.late += 1
+            self._run()
         if not self.grid.due(now_ns):
             return
         self._due_ns = now_ns

@@ -191,6 +191,26 @@ def test_after_a_gap_longer_than_the_robots_command_timeout_the_stream_starts_at
         assert np.all(np.abs(step.output.q_cmd - last) / DT <= v_max + 1e-9)
 
 
+def test_joint_states_stamped_on_another_clock_hold_a_resumed_stream_for_the_timeout_only(
+        library):
+    """Never a joint state "of now" after a gap: after the command timeout the latest is used."""
+    stage, reach = _reach_to_one_second(library)
+    held = stage.last.q_cmd.copy()
+    held[1] -= 0.05
+    t, first = 2.5, None
+    for k in range(200):  # 0.8 s of ticks, the joints stamped 1000 s behind
+        now = t + k * DT
+        stage.on_joint_state(held, np.zeros(7), 0.04, now, stamp=now - 1000.0)
+        stage.on_psm(*reach(now), now)
+        step = stage.tick(now)
+        if now - t <= stage.config.command_timeout:
+            assert step.output is None
+        elif first is None:
+            first = step.output.q_cmd
+    assert stage.resyncs == 1 and first is not None
+    assert np.all(np.abs(first - held) / DT <= stage.core.filter.limits.v_max + 1e-9)
+
+
 def test_a_clock_that_jumps_ahead_once_does_not_restart_the_stream(library):
     """A tick 2 s ahead sends nothing; the joints kept coming, so the stream goes on after it."""
     stage, reach = _reach_to_one_second(library)

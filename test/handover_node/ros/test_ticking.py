@@ -168,13 +168,6 @@ def test_ticker_waiting_for_inputs_runs_on_them_or_late_at_the_next_step(ros):
         assert ticks[3:] == [52 * MS] and ticker.on_inputs == 3
         # the late tick is for the instant it fell due at: one tick per stamp, none twice
         assert stamps == [40 * MS, 44 * MS, 48 * MS, 52 * MS]
-        # a held tick whose next step comes more than a period later (the process was stopped)
-        # is dropped, not run for an instant long past
-        step(56 * MS)
-        step(2000 * MS)
-        assert ticker.stale == 1 and ticker.late == 1 and len(ticks) == 4
-        ticker.inputs_ready()                   # the tick due at 2 s runs on its inputs
-        assert stamps[4:] == [2000 * MS]
     finally:
         executor.shutdown()
         node.destroy_node()
