@@ -97,9 +97,11 @@ class SimBridgeNode(Node):
                                  COMMAND_QOS)
         self.create_subscription(Float64MultiArray, p['gripper_command_topic'],
                                  self._on_gripper, COMMAND_QOS)
-        for part, topic in topics.HUMAN_TOPICS.items():
-            self.create_subscription(PoseStamped, topic,
-                                     lambda msg, part=part: self._on_human(part, msg), SENSOR_QOS)
+        self._human_subs = {
+            part: self.create_subscription(PoseStamped, topic,
+                                           lambda msg, part=part: self._on_human(part, msg),
+                                           SENSOR_QOS)
+            for part, topic in topics.HUMAN_TOPICS.items()}
         if self.follow:
             self.create_subscription(Clock, topics.CLOCK, self._on_clock, SENSOR_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -141,7 +143,17 @@ class SimBridgeNode(Node):
                                    throttle_duration_sec=2.0)
 
     def _on_human(self, part: str, msg: PoseStamped) -> None:
-        """Move a part of the person."""
+        """Move a part of the person (not while its topic has a second publisher).
+
+        The simulated person is one body: a second publisher of a part (a second tracker, a
+        bag played beside the person) is a perception fault, not a second body, so the part
+        stays where its poses had it until one source is left (counted in rejected_human).
+        """
+        if messages.conflicting(self._human_subs[part]):
+            self.core.stats.rejected_human += 1
+            self.get_logger().warn(f'/human/{part}: two publishers, the person stays',
+                                   throttle_duration_sec=2.0)
+            return
         pos, quat, stamp, frame_id = messages.pose_to_tuple(msg)
         stamp -= self._clock_offset or 0.0  # to physics time (follow mode: an external clock)
         if not self.core.receive_human(part, pos, quat if part == 'torso' else None, stamp,

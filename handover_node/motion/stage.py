@@ -161,6 +161,7 @@ class ControllerStage:
         self._hands: Dict[str, Optional[np.ndarray]] = {'left': None, 'right': None}
         self._pending_hands: List[Tuple[str, np.ndarray, float]] = []
         self._last_tick = -math.inf
+        self._latest_tick = -math.inf
         self._cues: Optional[Dict[str, float]] = None
         self._refused: Optional[bool] = None
         self._gripper_out = _OnChange(0.0, self.config.gripper_every)
@@ -303,6 +304,9 @@ class ControllerStage:
             self._apply_hands(now)
         elapsed = now - self._last_tick  # more than a period after missed ticks
         self._last_tick = now
+        # the gap since the latest tick on the clock (a glitch back and forth is no gap)
+        gap = now - self._latest_tick
+        self._latest_tick = max(self._latest_tick, now)
         if self._q is None:
             return None
         if self._arrival['joint_states'] > now:
@@ -321,8 +325,8 @@ class ControllerStage:
             self.hold_reason = 'waiting for /psm/graph'
             return ControllerStep(None, tcp, None, self.hold_reason)
         timeout = self.config.command_timeout
-        if self.last is not None and elapsed > timeout and self._resume_from is None:
-            self._resume_from, self._resumed_at = now - elapsed, now  # the gap's two ends
+        if self.last is not None and gap > timeout and self._resume_from is None:
+            self._resume_from, self._resumed_at = now - gap, now  # the gap's two ends
         if self._resume_from is not None:
             if now - self._joints_stamp > self.config.joint_state_timeout \
                     and now - self._resumed_at <= timeout:

@@ -189,6 +189,32 @@ def test_commands_move_arm_reset_pause_and_rejects(bridge) -> None:
     assert proc.running()
 
 
+def test_a_part_of_the_person_with_two_publishers_stays_where_it_was(bridge) -> None:
+    """One publisher of /human/left_hand moves the hand; with a second one its poses are refused.
+
+    A second tracker is a perception fault, not a second person: the simulated hand must not
+    jump between the two publishers' poses (it carried a released object away from the robot).
+    """
+    proc, probe = bridge
+    msg = PoseStamped()
+    msg.header.frame_id = 'panda_link0'
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = 0.6, 0.2, 0.9
+    msg.pose.orientation.w = 1.0
+    first = probe.node.create_publisher(PoseStamped, '/human/left_hand', SENSOR_QOS)
+
+    def counted(publishers, n):
+        for pub in publishers:
+            pub.publish(msg)
+        return probe.diag and probe.diag[-1]['rejected_human'] >= n and probe.diag[-1]
+    probe.wait(lambda: counted([first], 0) and probe.diag[-1]['sim_time'] > 1.0, 15.0,
+               'diagnostics while one publisher moves the hand')
+    assert probe.diag[-1]['rejected_human'] == 0
+    second = probe.node.create_publisher(PoseStamped, '/human/left_hand', SENSOR_QOS)
+    probe.wait(lambda: counted([first, second], 5), 15.0, 'poses of two publishers refused')
+    assert proc.wait_for_output('/human/left_hand: two publishers, the person stays', 5.0)
+    probe.node.destroy_publisher(second)
+
+
 def test_physics_starts_once_the_controller_and_the_person_are_there() -> None:
     """By default the clock stays at 0 until the start topics all have publishers.
 

@@ -153,30 +153,33 @@ def test_after_the_clock_goes_back_nothing_until_a_joint_state_of_the_new_clock(
         assert np.all(v <= stage.core.filter.limits.v_max + 1e-9)
 
 
-def _reach_to_one_second(library):
-    """Return a stage mid-reach whose last tick is at exactly 1 s, and the reach's inputs."""
-    stage = make(library)
-    reach = (lambda t: edge('home', 'at_object', min(t / 1.5, 1.0), 1 / 1.5))
-    run(stage, 0.0, 150, psm=reach)
-    stage.on_joint_state(stage.last.q_cmd, np.zeros(7), 0.04, 1.0)
-    stage.on_psm(*reach(1.0), 1.0)
-    stage.tick(1.0)
+T_LAST = 1.5  # the last tick before a gap: binary-exact, so that gaps of exact lengths follow
+
+
+def _reach_until(library, **timing):
+    """Return a stage mid-reach whose last tick is at exactly T_LAST, and the reach's inputs."""
+    stage = make(library, **timing)
+    reach = (lambda t: edge('home', 'at_object', min(t / 2.5, 1.0), 1 / 2.5))
+    run(stage, 0.0, int(round(T_LAST / DT)), psm=reach)  # every tick up to T_LAST - DT
+    stage.on_joint_state(stage.last.q_cmd, np.zeros(7), 0.04, T_LAST)
+    stage.on_psm(*reach(T_LAST), T_LAST)
+    stage.tick(T_LAST)
     return stage, reach
 
 
-@pytest.mark.parametrize('gap', [0.5, 1.5])
+@pytest.mark.parametrize('gap', [0.5, 0.625, 1.5])
 def test_after_a_gap_longer_than_the_robots_command_timeout_the_stream_starts_at_the_arm(
         library, gap):
-    """Frozen for 1.5 s: nothing on the queued joints, then the held arm's joints start it.
+    """Frozen for longer than 0.5 s: nothing on the queued joints, then the held arm's start it.
 
     A gap of exactly the command timeout (0.5 s) continues the stream from its last command.
     """
-    stage, reach = _reach_to_one_second(library)
+    stage, reach = _reach_until(library)
     last = stage.last.q_cmd.copy()
     held = last.copy()
     held[1] -= 0.05  # where the robot held the arm, away from the last command
-    t = 1.0 + gap
-    stage.on_joint_state(last, np.zeros(7), 0.04, t, stamp=1.0 + DT)  # queued during the gap
+    t = T_LAST + gap
+    stage.on_joint_state(last, np.zeros(7), 0.04, t, stamp=T_LAST + DT)  # queued in the gap
     stage.on_psm(*reach(t), t)
     step = stage.tick(t)
     v_max = stage.core.filter.limits.v_max
@@ -191,13 +194,28 @@ def test_after_a_gap_longer_than_the_robots_command_timeout_the_stream_starts_at
         assert np.all(np.abs(step.output.q_cmd - last) / DT <= v_max + 1e-9)
 
 
+def test_joints_exactly_at_the_limits_after_a_gap_continue_the_stream(library):
+    """Joints exactly joint_state_timeout old, exactly command_timeout after the gap: go on.
+
+    Both are in time: the joints are fresh, and the robot had not yet gone longer than its
+    command timeout without a command when they were measured.
+    """
+    stage, reach = _reach_until(library, joint_state_timeout=0.125)
+    last = stage.last.q_cmd.copy()
+    t = T_LAST + 0.625
+    stage.on_joint_state(last, np.zeros(7), 0.04, t, stamp=T_LAST + 0.5)
+    stage.on_psm(*reach(t), t)
+    step = stage.tick(t)
+    assert step.output is not None and stage.resyncs == 0
+
+
 def test_joint_states_stamped_on_another_clock_hold_a_resumed_stream_for_the_timeout_only(
         library):
     """Never a joint state "of now" after a gap: after the command timeout the latest is used."""
-    stage, reach = _reach_to_one_second(library)
+    stage, reach = _reach_until(library)
     held = stage.last.q_cmd.copy()
     held[1] -= 0.05
-    t, first = 2.5, None
+    t, first = T_LAST + 1.5, None
     for k in range(200):  # 0.8 s of ticks, the joints stamped 1000 s behind
         now = t + k * DT
         stage.on_joint_state(held, np.zeros(7), 0.04, now, stamp=now - 1000.0)
@@ -212,14 +230,28 @@ def test_joint_states_stamped_on_another_clock_hold_a_resumed_stream_for_the_tim
 
 
 def test_a_clock_that_jumps_ahead_once_does_not_restart_the_stream(library):
-    """A tick 2 s ahead sends nothing; the joints kept coming, so the stream goes on after it."""
-    stage, reach = _reach_to_one_second(library)
+    """A tick 1.5 s ahead sends nothing; the joints kept coming, so the stream goes on after."""
+    stage, reach = _reach_until(library)
     last = stage.last.q_cmd.copy()
-    stage.on_joint_state(last, np.zeros(7), 0.04, 3.0, stamp=1.0)
-    assert stage.tick(3.0).output is None  # the joints are 2 s old at the jumped clock
-    stage.on_joint_state(last, np.zeros(7), 0.04, 1.0 + DT, stamp=1.0 + DT)
-    stage.on_psm(*reach(1.0 + DT), 1.0 + DT)
-    step = stage.tick(1.0 + 2 * DT)
+    stage.on_joint_state(last, np.zeros(7), 0.04, 2 * T_LAST, stamp=T_LAST)
+    assert stage.tick(2 * T_LAST).output is None  # the joints are 1.5 s old at that clock
+    stage.on_joint_state(last, np.zeros(7), 0.04, T_LAST + DT, stamp=T_LAST + DT)
+    stage.on_psm(*reach(T_LAST + DT), T_LAST + DT)
+    step = stage.tick(T_LAST + 2 * DT)
+    assert stage.resyncs == 0 and step.output is not None
+    assert np.all(np.abs(step.output.q_cmd - last) / DT
+                  <= stage.core.filter.limits.v_max + 1e-9)
+
+
+def test_a_clock_that_jumps_back_once_does_not_restart_the_stream(library):
+    """One tick 2 s back (a looping bag's glitch) and the clock goes on: no gap, no restart."""
+    stage, reach = _reach_until(library)
+    last = stage.last.q_cmd.copy()
+    stage.tick(T_LAST - 1.0)  # the glitch: the joints are of the later clock, nothing goes out
+    t = T_LAST + DT
+    stage.on_joint_state(last, np.zeros(7), 0.04, t, stamp=t)
+    stage.on_psm(*reach(t), t)
+    step = stage.tick(t)
     assert stage.resyncs == 0 and step.output is not None
     assert np.all(np.abs(step.output.q_cmd - last) / DT
                   <= stage.core.filter.limits.v_max + 1e-9)
@@ -385,8 +417,10 @@ def test_a_hand_exactly_hand_timeout_old_is_still_used(library):
     run(stage, 0.25, 1, psm=hold)
     assert stage.age('left_hand', 0.25) == 0.25
     assert stage.core.hand_status['left'] != 'default'
+    assert stage.core._hands['left'].position is not None  # still the target at 0.25 s
     run(stage, 0.25 + DT, 1, psm=hold)
     assert stage.core.hand_status['left'] == 'default'
+    assert stage.core._hands['left'].position is None
 
 
 def test_tcp_pose_at_its_rate_and_the_interlock_once_per_change(library):
