@@ -40,6 +40,9 @@ __all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_stre
 
 #: The control period (s) the commands are differentiated at.
 PERIOD = 0.004
+#: The farthest a stream's first command may be from the measured joints, in periods at the
+#: velocity limit (sim_bridge's ``stream_start_step``): beyond it the arm would have to jump.
+MAX_START_STEP = 1.0
 #: s: sim_bridge's command timeout, after which it holds the arm.
 COMMAND_TIMEOUT = BridgeConfig().command_timeout
 #: The stream each node publishes on every tick (what "still answering" means for it).
@@ -172,8 +175,8 @@ def _controller_restart(bridge: List[Tuple[float, Dict[str, str]]], t: float) ->
     if after is None:
         return False, 'controller: the arm received no new command stream after the restart'
     step = float(after['stream_start_step'])
-    return step <= 1.0, (f'controller: first command {step:.2f} of the velocity limit from '
-                         f'the measured joints')
+    return step <= MAX_START_STEP, (f'controller: first command {step:.2f} of the velocity '
+                                    f'limit from the measured joints')
 
 
 def check_streams(bridge: List[Tuple[float, Dict[str, str]]]) -> Tuple[bool, str]:
@@ -188,14 +191,17 @@ def check_streams(bridge: List[Tuple[float, Dict[str, str]]]) -> Tuple[bool, str
     if not steps:
         return False, 'no sim_bridge /diagnostics with stream starts'
     worst = max(steps)
-    return worst <= 1.0, (f'every stream within {worst:.2f} of a velocity-limit period from the '
-                          f'measured joints')
+    return worst <= MAX_START_STEP, (f'every stream within {worst:.2f} of a velocity-limit '
+                                     f'period from the measured joints')
 
 
-def _restart_checks(msgs, record: RunRecord, events_before) -> Tuple[bool, str]:
-    """Check the restarted nodes: no command jump, psm_node resumed where the task was."""
+def _restart_checks(bridge: List[Tuple[float, Dict[str, str]]], record: RunRecord,
+                    events_before) -> Tuple[bool, str]:
+    """Check the restarted nodes: no command jump, psm_node resumed where the task was.
+
+    ``bridge`` is sim_bridge's ``/diagnostics`` (:func:`_bridge_values`).
+    """
     notes, held = [], True
-    bridge = _bridge_values(msgs)
     for name, t, output in record.restarts:
         if name == 'handover_controller':
             ok, note = _controller_restart(bridge, t)
@@ -229,9 +235,10 @@ def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]
     out['nodes'] = (not died and not silent,
                     '; '.join([f'{n} exited with {c}' for n, c in died.items()]
                               + [f'{n} silent at the end' for n in silent]) or 'all answering')
-    out['streams'] = check_streams(_bridge_values(msgs))
+    bridge = _bridge_values(msgs)
+    out['streams'] = check_streams(bridge)
     if record.restarts:
-        out['restart'] = _restart_checks(msgs, record,
+        out['restart'] = _restart_checks(bridge, record,
                                          lambda t: [e for s, e in events if s < t])
     if record.recorder_signalled:
         out['bag'] = check_bag(record.bag)

@@ -324,18 +324,18 @@ class ControllerStage:
         if core is None:
             self.hold_reason = 'waiting for /psm/graph'
             return ControllerStep(None, tcp, None, self.hold_reason)
-        timeout = self.config.command_timeout
-        if self.last is not None and gap > timeout and self._resume_from is None:
+        command_timeout = self.config.command_timeout
+        if self.last is not None and gap > command_timeout and self._resume_from is None:
             self._resume_from, self._resumed_at = now - gap, now  # the gap's two ends
         if self._resume_from is not None:
             if now - self._joints_stamp > self.config.joint_state_timeout \
-                    and now - self._resumed_at <= timeout:
+                    and now - self._resumed_at <= command_timeout:
                 # the joint states queued while this node was stopped: the arm has moved on
                 # since (or been held), so nothing goes out until one measured after the gap
                 # (for at most the command timeout: joint states stamped on another clock)
                 self.hold_reason = 'resuming: waiting for /joint_states of now'
                 return ControllerStep(None, tcp, None, self.hold_reason)
-            if self._joints_stamp - self._resume_from > timeout \
+            if self._joints_stamp - self._resume_from > command_timeout \
                     or now - self._joints_stamp > self.config.joint_state_timeout:
                 # the robot went without commands for longer than it waits: it held the arm
                 core.reset(self._q, self._dq, gripper=self._finger)
