@@ -109,7 +109,7 @@ def bare_role(role: str, seconds: float) -> int:
     from handover_node.decision.cues import CUE_NAMES
     from handover_node.robot import JOINT_NAMES
     from handover_node.ros import messages, psm_messages
-    from handover_node.ros.qos import (COMMAND_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS)
+    from handover_node.ros.qos import (CONTROL_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS)
     from handover_node.ros.spinning import make_executor, stop_on_signal
     from handover_node.ros.ticking import Ticker
     from rosgraph_msgs.msg import Clock
@@ -132,7 +132,7 @@ def bare_role(role: str, seconds: float) -> int:
             jp = pub(JointState, topics.JOINT_STATES, RELIABLE_QOS)
             obj = pub(PoseStamped, topics.OBJECT_POSE, RELIABLE_QOS)
             for t in (topics.ARM_COMMANDS, topics.GRIPPER_COMMANDS):
-                sub(Float64MultiArray, t, noop, COMMAND_QOS)
+                sub(Float64MultiArray, t, noop, CONTROL_QOS)
             for t in topics.HUMAN_TOPICS.values():
                 sub(PoseStamped, t, noop, SENSOR_QOS)
         elif role == 'psm':
@@ -159,11 +159,11 @@ def bare_role(role: str, seconds: float) -> int:
                     state.publish(msgs.state.payload('state home activation=1.000'))
             ticker = Ticker(node, PERIOD, tick)
         elif role == 'controller':
-            arm = pub(Float64MultiArray, topics.ARM_COMMANDS, COMMAND_QOS)
-            grip = pub(Float64MultiArray, topics.GRIPPER_COMMANDS, COMMAND_QOS)
+            arm = pub(Float64MultiArray, topics.ARM_COMMANDS, CONTROL_QOS)
+            grip = pub(Float64MultiArray, topics.GRIPPER_COMMANDS, CONTROL_QOS)
             desired = messages.SerializedMessage(messages.make_joint_state(JOINT_NAMES[:8]),
                                                  ('position', 'velocity'), stamped=True)
-            dp = pub(JointState, topics.DESIRED_JOINT_STATES, COMMAND_QOS)
+            dp = pub(JointState, topics.DESIRED_JOINT_STATES, CONTROL_QOS)
             tcp = pub(PoseStamped, topics.TCP_POSE, RELIABLE_QOS)
             ready = {'named': None, 'cues': None}
             for name, topic in (('named', topics.NAMED), ('cues', topics.CUES)):

@@ -28,7 +28,7 @@ from handover_node.parameters import check_changes
 from handover_node.robot import ARM_JOINTS, FINGER_JOINTS
 from handover_node.ros import messages, psm_messages
 from handover_node.ros.params import Parameters
-from handover_node.ros.qos import COMMAND_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
+from handover_node.ros.qos import CONTROL_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.ros.spinning import run_node
 from handover_node.ros.ticking import Ticker
 from handover_node.ros.timing import DiagnosticsTimer, TickTimes
@@ -98,10 +98,10 @@ class HandoverControllerNode(Node):
         self._desired_pos = self._msg_desired.arrays['position']
         self._desired_vel = self._msg_desired.arrays['velocity']
         pub = self.create_publisher
-        self.pub_arm = pub(Float64MultiArray, values['arm_command_topic'], COMMAND_QOS)
-        self.pub_grip = pub(Float64MultiArray, values['gripper_command_topic'], COMMAND_QOS)
+        self.pub_arm = pub(Float64MultiArray, values['arm_command_topic'], CONTROL_QOS)
+        self.pub_grip = pub(Float64MultiArray, values['gripper_command_topic'], CONTROL_QOS)
         self.pub_tcp = pub(PoseStamped, values['tcp_pose_topic'], RELIABLE_QOS)
-        self.pub_desired = pub(JointState, topics.DESIRED_JOINT_STATES, COMMAND_QOS)
+        self.pub_desired = pub(JointState, topics.DESIRED_JOINT_STATES, CONTROL_QOS)
         self.pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, RELIABLE_QOS)
         self.pub_refused = pub(Bool, topics.RELEASE_REFUSED, LATCHED_QOS)
         self.pub_tempo = pub(Float64, topics.TEMPO, RELIABLE_QOS)

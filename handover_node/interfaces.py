@@ -27,7 +27,7 @@ __all__ = [
     'ARM_COMMANDS', 'GRIPPER_COMMANDS', 'DESIRED_JOINT_STATES', 'JOINT_STATES', 'CLOCK',
     'OBJECT_POSE', 'EVENTS', 'EVENT_GRASPED', 'EVENT_HANDED_OVER', 'EVENT_DROPPED',
     'EVENT_RESET', 'ROBOT_DESCRIPTION', 'SCENE_MARKERS', 'TF', 'TF_STATIC',
-    'QosSpec', 'SENSOR_QOS', 'RELIABLE_QOS', 'COMMAND_QOS', 'LATCHED_QOS', 'EVENTS_QOS', 'TF_QOS',
+    'QosSpec', 'SENSOR_QOS', 'RELIABLE_QOS', 'CONTROL_QOS', 'LATCHED_QOS', 'EVENTS_QOS', 'TF_QOS',
     'Stream', 'STREAMS',
 ]
 
@@ -92,10 +92,13 @@ class QosSpec(NamedTuple):
 
 #: Perception streams: best effort, volatile, keep last 10.
 SENSOR_QOS = QosSpec(reliable=False, latched=False, depth=10)
-#: State and outputs at the control rate: reliable, volatile, keep last 10.
+#: State and outputs, as the nodes subscribe to them: reliable, volatile, keep last 10 (a node
+#: that falls behind takes the newest, it does not work through a backlog).
 RELIABLE_QOS = QosSpec(reliable=True, latched=False, depth=10)
-#: Arm and gripper commands: reliable, volatile, keep last 100.
-COMMAND_QOS = QosSpec(reliable=True, latched=False, depth=100)
+#: Streams at the control rate as their publishers offer them (commands, joint states,
+#: ``/clock``, the PSM's outputs): reliable, volatile, keep last 100, so that a subscriber that
+#: stalls for up to 0.4 s at 250 Hz (a recorder on a loaded machine) loses none of them.
+CONTROL_QOS = QosSpec(reliable=True, latched=False, depth=100)
 #: Static structure and on-change state: reliable, transient local, depth 1.
 LATCHED_QOS = QosSpec(reliable=True, latched=True, depth=1)
 #: Handover events: reliable, transient local, keep last 50 (a late subscriber gets them all).
@@ -117,20 +120,20 @@ STREAMS = {
     TORSO: Stream('geometry_msgs/msg/PoseStamped', SENSOR_QOS),
     LEFT_HAND: Stream('geometry_msgs/msg/PoseStamped', SENSOR_QOS),
     RIGHT_HAND: Stream('geometry_msgs/msg/PoseStamped', SENSOR_QOS),
-    ACTIVATIONS: Stream('std_msgs/msg/Float64MultiArray', RELIABLE_QOS),
-    PHASES: Stream('std_msgs/msg/Float64MultiArray', RELIABLE_QOS),
-    NAMED: Stream('sensor_msgs/msg/JointState', RELIABLE_QOS),
-    CUES: Stream('sensor_msgs/msg/JointState', RELIABLE_QOS),
+    ACTIVATIONS: Stream('std_msgs/msg/Float64MultiArray', CONTROL_QOS),
+    PHASES: Stream('std_msgs/msg/Float64MultiArray', CONTROL_QOS),
+    NAMED: Stream('sensor_msgs/msg/JointState', CONTROL_QOS),
+    CUES: Stream('sensor_msgs/msg/JointState', CONTROL_QOS),
     STATE: Stream('std_msgs/msg/String', RELIABLE_QOS),
     GRAPH: Stream('std_msgs/msg/String', LATCHED_QOS),
-    ARM_COMMANDS: Stream('std_msgs/msg/Float64MultiArray', COMMAND_QOS),
-    GRIPPER_COMMANDS: Stream('std_msgs/msg/Float64MultiArray', COMMAND_QOS),
-    DESIRED_JOINT_STATES: Stream('sensor_msgs/msg/JointState', COMMAND_QOS),
+    ARM_COMMANDS: Stream('std_msgs/msg/Float64MultiArray', CONTROL_QOS),
+    GRIPPER_COMMANDS: Stream('std_msgs/msg/Float64MultiArray', CONTROL_QOS),
+    DESIRED_JOINT_STATES: Stream('sensor_msgs/msg/JointState', CONTROL_QOS),
     TCP_POSE: Stream('geometry_msgs/msg/PoseStamped', RELIABLE_QOS),
     RELEASE_REFUSED: Stream('std_msgs/msg/Bool', LATCHED_QOS),
     TEMPO: Stream('std_msgs/msg/Float64', RELIABLE_QOS),
-    JOINT_STATES: Stream('sensor_msgs/msg/JointState', RELIABLE_QOS),
-    CLOCK: Stream('rosgraph_msgs/msg/Clock', RELIABLE_QOS),
+    JOINT_STATES: Stream('sensor_msgs/msg/JointState', CONTROL_QOS),
+    CLOCK: Stream('rosgraph_msgs/msg/Clock', CONTROL_QOS),
     OBJECT_POSE: Stream('geometry_msgs/msg/PoseStamped', RELIABLE_QOS),
     EVENTS: Stream('std_msgs/msg/String', EVENTS_QOS),
     ROBOT_DESCRIPTION: Stream('std_msgs/msg/String', LATCHED_QOS),

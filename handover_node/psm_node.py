@@ -28,7 +28,7 @@ from handover_node.errors import ConfigError
 from handover_node.parameters import check_changes
 from handover_node.ros import messages, psm_messages
 from handover_node.ros.params import Parameters
-from handover_node.ros.qos import EVENTS_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
+from handover_node.ros.qos import CONTROL_QOS, EVENTS_QOS, LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.ros.spinning import run_node
 from handover_node.ros.ticking import Ticker
 from handover_node.ros.timing import DiagnosticsTimer, PoseLatency
@@ -87,10 +87,10 @@ class PSMNode(Node):
         # the per-tick messages stay serialized: a tick writes numbers into them
         self._msgs = psm_messages.TickMessages(self.core.states, self.core.transitions, CUE_NAMES)
         pub = self.create_publisher
-        self.pub_act = pub(Float64MultiArray, topics.ACTIVATIONS, RELIABLE_QOS)
-        self.pub_phase = pub(Float64MultiArray, topics.PHASES, RELIABLE_QOS)
-        self.pub_named = pub(JointState, topics.NAMED, RELIABLE_QOS)
-        self.pub_cues = pub(JointState, topics.CUES, RELIABLE_QOS)
+        self.pub_act = pub(Float64MultiArray, topics.ACTIVATIONS, CONTROL_QOS)
+        self.pub_phase = pub(Float64MultiArray, topics.PHASES, CONTROL_QOS)
+        self.pub_named = pub(JointState, topics.NAMED, CONTROL_QOS)
+        self.pub_cues = pub(JointState, topics.CUES, CONTROL_QOS)
         self.pub_state = pub(String, topics.STATE, RELIABLE_QOS)
         self.pub_graph = pub(String, topics.GRAPH, LATCHED_QOS)
         self.pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, RELIABLE_QOS)

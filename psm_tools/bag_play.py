@@ -26,15 +26,12 @@ from typing import Optional, Sequence
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.rosbag2 import Reader
 
+from handover_node.ros.qos import CONTROL_QOS
 from psm_tools.bagio import bag_qos_to_rclpy, ros_message_class
 
-__all__ = ['main', 'build_parser', 'BagPlayer', 'CLOCK_QOS']
-
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE)
+__all__ = ['main', 'build_parser', 'BagPlayer']
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -112,7 +109,7 @@ class BagPlayer:
         if args.clock is not None:
             from rosgraph_msgs.msg import Clock
             self._clock_cls = Clock
-            self.clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
+            self.clock_pub = node.create_publisher(Clock, '/clock', CONTROL_QOS)
         self.loop_offset_ns = 0
         self.last_clock_ns = -1
         self.answers = 0  # messages on the lockstep topic
@@ -135,8 +132,7 @@ class BagPlayer:
         for topic, types in self.node.get_topic_names_and_types():
             if topic == self.args.lockstep:
                 self._lockstep_sub = self.node.create_subscription(
-                    ros_message_class(types[0]), topic, self._answered,
-                    QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+                    ros_message_class(types[0]), topic, self._answered, CONTROL_QOS, raw=True)
                 return
 
     def _wait_answer(self, answers: int, wall_target: float) -> None:

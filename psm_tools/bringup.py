@@ -13,6 +13,11 @@ as its own process on the caller's ROS domain, plus the MCAP recorder:
 
 The run lasts the scenario's duration in simulated time, with a progress line per simulated
 second, then everything is stopped with SIGINT (the recorder last, so the bag is complete).
+
+The processes talk over the DDS transport the launch file gives them by default, UDP
+(:data:`DEFAULT_TRANSPORT`, Fast DDS's ``FASTDDS_BUILTIN_TRANSPORTS``): a process killed or
+stopped while it pushes into a reader's shared-memory port can leave that path dead for good
+(docs/faults.md).
 """
 
 from __future__ import annotations
@@ -30,9 +35,13 @@ from handover_node.interfaces import (ARM_COMMANDS, CLOCK, CUES, GRIPPER_COMMAND
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all
 from sim_bridge.bridge_core import BridgeConfig
 
-__all__ = ['Bringup', 'NODE_NAMES', 'set_sim_paused']
+__all__ = ['Bringup', 'NODE_NAMES', 'TRANSPORTS', 'DEFAULT_TRANSPORT', 'set_sim_paused']
 
 NODE_NAMES = ('sim_bridge', 'human_sim', 'psm_node', 'handover_controller', 'scene_publisher')
+#: the DDS transports the nodes can be run on (values of Fast DDS's FASTDDS_BUILTIN_TRANSPORTS)
+TRANSPORTS = ('UDPv4', 'SHM', 'DEFAULT')
+#: the nodes' transport unless told otherwise, as the launch file's ``dds_transport``
+DEFAULT_TRANSPORT = 'UDPv4'
 
 
 def _ros_args(params_file: pathlib.Path, **overrides) -> list:
@@ -90,6 +99,8 @@ class Bringup:
         Print the nodes' output as it comes.
     env : dict, optional
         Extra environment variables of the processes.
+    transport : str
+        The nodes' DDS transport, one of :data:`TRANSPORTS` (``FASTDDS_BUILTIN_TRANSPORTS``).
     lockstep : bool
         Run the clock in lockstep (the bridge's physics, or the bag player's ``/clock``, waits for
         each period's command), so that no node misses a tick on a loaded machine; the
@@ -103,8 +114,12 @@ class Bringup:
                  real_time_factor: float = 1.0, pose_bag: Optional[str] = None,
                  record: bool = True, echo: bool = False,
                  env: Optional[dict] = None, lockstep: bool = False,
-                 controller_params: Optional[dict] = None) -> None:
+                 controller_params: Optional[dict] = None,
+                 transport: str = DEFAULT_TRANSPORT) -> None:
         """Prepare the bringup; nothing is started yet."""
+        if transport not in TRANSPORTS:
+            raise ValueError(f'transport: expected one of {", ".join(TRANSPORTS)}, '
+                             f'got {transport!r}')
         self.run_dir = pathlib.Path(run_dir)
         self.scenario = scenario
         self.behaviour = behaviour
@@ -112,7 +127,7 @@ class Bringup:
         self.pose_bag = pose_bag
         self.record = record
         self.echo = echo
-        self.env = dict(env or {})
+        self.env = {'FASTDDS_BUILTIN_TRANSPORTS': transport, **(env or {})}
         self.lockstep = bool(lockstep)
         self.controller_params = dict(controller_params or {})
         self.procs: list[NodeProcess] = []
@@ -255,7 +270,11 @@ class Bringup:
                         raise RuntimeError(f'{p.name} exited with code {p.returncode}:\n'
                                            + '\n'.join(p.lines[-30:]))
                 if time.monotonic() - start > limit:
-                    raise RuntimeError(f'simulated time stalled at {seen["t"]:.2f} s')
+                    tails = '\n'.join(f'{q.name}: ' + ' | '.join(q.lines[-3:])
+                                      for q in self.procs)
+                    raise RuntimeError(f'simulated time stalled at {seen["t"]:.2f} s (not '
+                                       f'at {duration:g} s after {limit:.0f} s of wall time); '
+                                       'the last output:\n' + tails)
                 if progress is not None and seen['t'] >= next_report:
                     progress(seen['t'], seen['state'])
                     next_report = float(int(seen['t']) + 1)

@@ -11,7 +11,7 @@ records every topic into an MCAP bag, and writes into one run folder:
 - `logs/`: every process's output.
 
 Usage: `psm-handover-demo [--scenario FILE|NAME] [--behaviour psm|fsm] [--rtf 1.0]
-[--no-lockstep] [--out runs]`.
+[--no-lockstep] [--transport UDPv4|SHM|DEFAULT] [--out runs]`.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import subprocess
 import sys
 from typing import Optional, Sequence
 
-__all__ = ['main', 'summary_markdown']
+__all__ = ['main', 'build_parser', 'summary_markdown']
 
 
 def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
@@ -77,8 +77,9 @@ def _render(bag: pathlib.Path, out: pathlib.Path) -> Optional[str]:
     return None
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Run the demo; return the exit code."""
+def build_parser() -> argparse.ArgumentParser:
+    """Return the demo's argument parser."""
+    from psm_tools.bringup import DEFAULT_TRANSPORT, TRANSPORTS
     parser = argparse.ArgumentParser(prog='psm-handover-demo', description=__doc__.split('\n')[0])
     parser.add_argument('--scenario', default='switch_left_to_right',
                         help='scenario file or name in config/scenarios')
@@ -97,7 +98,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--out', default='runs', help='parent folder of the run folder')
     parser.add_argument('--no-video', action='store_true', help='skip rendering the video')
     parser.add_argument('--echo', action='store_true', help="print the nodes' output")
-    args = parser.parse_args(argv)
+    parser.add_argument('--transport', default=DEFAULT_TRANSPORT, choices=TRANSPORTS,
+                        help="the nodes' DDS transport (Fast DDS's FASTDDS_BUILTIN_TRANSPORTS; "
+                             'default %(default)s, as the launch file)')
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the demo; return the exit code."""
+    args = build_parser().parse_args(argv)
     from handover_node.motion.config import MotionConfig
     from psm_tools.analysis import summarize
     from psm_tools.bag_analysis import load_run
@@ -117,7 +126,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     print(f'psm_handover demo: scenario {scenario.name} ({scenario.duration:.0f} s simulated), '
           f'behaviour {args.behaviour}, run folder {run_dir}', flush=True)
     with Bringup(run_dir, str(path), behaviour=args.behaviour, real_time_factor=args.rtf,
-                 echo=args.echo, lockstep=args.lockstep,
+                 echo=args.echo, lockstep=args.lockstep, transport=args.transport,
                  controller_params={'motion_config': args.motion_config}
                  if args.motion_config else None) as bringup:
         print('starting nodes: sim_bridge, human_sim, psm_node, handover_controller, recorder',

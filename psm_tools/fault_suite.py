@@ -52,13 +52,13 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from handover_node import interfaces as topics
 from psm_tools.bagio import read_recorded
-from psm_tools.bringup import Bringup, set_sim_paused
+from psm_tools.bringup import Bringup, DEFAULT_TRANSPORT, set_sim_paused, TRANSPORTS
 from psm_tools.fault_check import RunRecord, check_run
 from psm_tools.fault_inject import ARMED, KINDS
 from psm_tools.procs import NodeProcess, python_module_cmd
 from psm_tools.report import replace_blocks
 
-__all__ = ['FAULTS', 'MOMENTS', 'TRANSPORTS', 'FaultRun', 'run_fault', 'join_tables',
+__all__ = ['FAULTS', 'MOMENTS', 'FaultRun', 'run_fault', 'join_tables',
            'build_parser', 'main']
 
 SCENARIO = 'left_hand'
@@ -79,8 +79,6 @@ AFTER = 6.0
 MOMENT_DEADLINE = 14.0
 #: every run lasts at least this long (s of sim time; the undisturbed handover is at about 9-11)
 RUN_END = 16.0
-#: the DDS transports the nodes can be run on (values of Fast DDS's FASTDDS_BUILTIN_TRANSPORTS)
-TRANSPORTS = ('UDPv4', 'SHM', 'DEFAULT')
 
 
 @dataclasses.dataclass
@@ -218,7 +216,7 @@ def _summary(bag: pathlib.Path, t_fault: float) -> tuple:
 
 
 def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
-              transport: str = 'UDPv4') -> FaultRun:
+              transport: str = DEFAULT_TRANSPORT) -> FaultRun:
     """Run the scenario with ``fault`` at ``moment`` on a DDS transport; return the checked run."""
     run_dir = out / f'{fault.replace(":", "_")}@{moment}'
     record = RunRecord(bag=run_dir / 'bag', exit_codes={})
@@ -227,8 +225,7 @@ def run_fault(fault: str, moment: str, out: pathlib.Path, rtf: float = 0.5,
     restarted: list = []
     kind = _injector_kind(fault)
     injector = _arm(kind) if kind else None  # before the clock runs: the moment is not missed
-    with Bringup(run_dir, SCENARIO, real_time_factor=rtf,
-                 env={'FASTDDS_BUILTIN_TRANSPORTS': transport}) as system:
+    with Bringup(run_dir, SCENARIO, real_time_factor=rtf, transport=transport) as system:
         system.start()
         delay = MOMENTS[moment][1]
         if fault != 'none':
@@ -309,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--faults', nargs='+', default=FAULTS, help='faults to run')
     parser.add_argument('--moments', nargs='+', default=list(MOMENTS), choices=list(MOMENTS))
     parser.add_argument('--rtf', type=float, default=0.5, help='real-time factor of the clock')
-    parser.add_argument('--transport', default='UDPv4', choices=TRANSPORTS,
+    parser.add_argument('--transport', default=DEFAULT_TRANSPORT, choices=TRANSPORTS,
                         help='DDS transport of the nodes (FASTDDS_BUILTIN_TRANSPORTS)')
     parser.add_argument('--docs', nargs='*', default=[],
                         help="markdown files whose generated 'faults' block gets the table")

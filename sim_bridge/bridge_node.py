@@ -32,7 +32,7 @@ from handover_node import interfaces as topics
 from handover_node.parameters import check_changes
 from handover_node.ros import messages
 from handover_node.ros.params import Parameters
-from handover_node.ros.qos import COMMAND_QOS, EVENTS_QOS, RELIABLE_QOS, SENSOR_QOS
+from handover_node.ros.qos import CONTROL_QOS, EVENTS_QOS, RELIABLE_QOS, SENSOR_QOS
 from handover_node.ros.spinning import make_executor, run_node
 from sim_bridge.bridge_core import BridgeCore, Pacer
 from sim_bridge.parameters import BRIDGE_SPECS, bridge_config
@@ -88,15 +88,15 @@ class SimBridgeNode(Node):
             self.core.inputs_connected(True)  # the external clock says when time runs
 
         pub = self.create_publisher
-        self.pub_joints = pub(JointState, topics.JOINT_STATES, RELIABLE_QOS)
-        self.pub_clock = pub(Clock, topics.CLOCK, RELIABLE_QOS)
+        self.pub_joints = pub(JointState, topics.JOINT_STATES, CONTROL_QOS)
+        self.pub_clock = pub(Clock, topics.CLOCK, CONTROL_QOS)
         self.pub_object = pub(PoseStamped, topics.OBJECT_POSE, RELIABLE_QOS)
         self.pub_events = pub(String, topics.EVENTS, EVENTS_QOS)
         self.pub_diag = pub(DiagnosticArray, topics.DIAGNOSTICS, RELIABLE_QOS)
         self.create_subscription(Float64MultiArray, p['arm_command_topic'], self._on_arm,
-                                 COMMAND_QOS)
+                                 CONTROL_QOS)
         self.create_subscription(Float64MultiArray, p['gripper_command_topic'],
-                                 self._on_gripper, COMMAND_QOS)
+                                 self._on_gripper, CONTROL_QOS)
         self._human_subs = {
             part: self.create_subscription(PoseStamped, topic,
                                            lambda msg, part=part: self._on_human(part, msg),

@@ -51,13 +51,16 @@ def test_launch_scenario_default_exists():
     assert (REPO / 'config' / 'scenarios' / f'{default}.yaml').is_file()
 
 
-def test_launch_sets_the_dds_transport_the_fault_suite_runs_on():
-    """The nodes get the DDS transport of the fault suite's figures unless told otherwise."""
-    from psm_tools.fault_suite import build_parser, TRANSPORTS
+def test_launch_sets_the_dds_transport_the_demo_and_the_fault_suite_run_on():
+    """The nodes get the DDS transport of make demo and the fault suite unless told otherwise."""
+    from psm_tools.bringup import DEFAULT_TRANSPORT, TRANSPORTS
+    from psm_tools.demo import build_parser as demo_parser
+    from psm_tools.fault_suite import build_parser
     text = LAUNCH.read_text()
     default = re.search(r"'dds_transport', default_value='(\w+)'", text).group(1)
+    assert default == DEFAULT_TRANSPORT in TRANSPORTS
     assert default == build_parser().get_default('transport')
-    assert default in TRANSPORTS
+    assert default == demo_parser().get_default('transport')
     assert "SetEnvironmentVariable('FASTDDS_BUILTIN_TRANSPORTS', " \
            "LaunchConfiguration('dds_transport'))" in text
 

@@ -5,7 +5,7 @@ from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
 
 from handover_node import interfaces
 
-__all__ = ['profile', 'SENSOR_QOS', 'RELIABLE_QOS', 'COMMAND_QOS', 'LATCHED_QOS', 'EVENTS_QOS',
+__all__ = ['profile', 'SENSOR_QOS', 'RELIABLE_QOS', 'CONTROL_QOS', 'LATCHED_QOS', 'EVENTS_QOS',
            'TF_QOS']
 
 
@@ -21,7 +21,7 @@ def profile(spec: interfaces.QosSpec) -> QoSProfile:
 
 SENSOR_QOS = profile(interfaces.SENSOR_QOS)
 RELIABLE_QOS = profile(interfaces.RELIABLE_QOS)
-COMMAND_QOS = profile(interfaces.COMMAND_QOS)
+CONTROL_QOS = profile(interfaces.CONTROL_QOS)
 LATCHED_QOS = profile(interfaces.LATCHED_QOS)
 EVENTS_QOS = profile(interfaces.EVENTS_QOS)
 TF_QOS = profile(interfaces.TF_QOS)

@@ -19,7 +19,9 @@ pytest.importorskip('rclpy')
 from handover_node.config_files import resolve_scenario  # noqa: E402
 from psm_tools.analysis import (handover_time, jerk_integral, limit_ratios,  # noqa: E402
                                 outcome_from_events)
+from handover_node.interfaces import NAMED  # noqa: E402
 from psm_tools.bag_analysis import load_run  # noqa: E402
+from psm_tools.bagio import read_messages  # noqa: E402
 from psm_tools.bringup import Bringup  # noqa: E402
 from psm_tools.lockstep import run_scenario  # noqa: E402
 from sim_bridge.scenario import load_scenario  # noqa: E402
@@ -39,7 +41,11 @@ HANDOVER_TIME_TOLERANCE = 0.1
 
 @pytest.fixture(scope='module', params=SCENARIOS)
 def both(request, tmp_path_factory):
-    """Run one scenario in lock step and over DDS; return (scenario, lock-step log, bag run)."""
+    """Run one scenario in lock step and over DDS.
+
+    Returns (scenario, lock-step log, bag run, psm_node's ticks in the bag): the ticks as
+    (stamps in ns, names, activations), one row per ``/psm/named`` message.
+    """
     path = resolve_scenario(request.param)
     scenario = load_scenario(path)
     lock = run_scenario(scenario, counterfactual=False)
@@ -48,7 +54,14 @@ def both(request, tmp_path_factory):
         system.start(timeout=90.0)
         system.run(scenario.duration)
         system.stop()
-    return scenario, lock, load_run(system.bag_dir)
+    return scenario, lock, load_run(system.bag_dir), _named_ticks(system.bag_dir)
+
+
+def _named_ticks(bag_dir):
+    """Return (stamps ns, names, (T, k) activations) of the bag's ``/psm/named`` messages."""
+    msgs = [m for _, _, m in read_messages(bag_dir, [NAMED])]
+    stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in msgs])
+    return stamps, list(msgs[0].name), np.array([list(m.effort) for m in msgs])
 
 
 def _activations(log, names):
@@ -64,7 +77,7 @@ def _activations(log, names):
 
 def test_same_physics_outcome_and_handover_time(both):
     """The object ends in the same hand (or is kept), at the same time."""
-    scenario, lock, dds = both
+    scenario, lock, dds, _ = both
     lock_outcome = outcome_from_events(lock.log.events)
     dds_outcome = outcome_from_events(dds.log.events)
     assert lock_outcome == dds_outcome == scenario.outcome, (lock.log.events, dds.log.events)
@@ -76,28 +89,42 @@ def test_same_physics_outcome_and_handover_time(both):
     assert abs(t_dds - t_lock) <= HANDOVER_TIME_TOLERANCE
 
 
+def test_the_bag_holds_every_psm_tick(both):
+    """Over DDS psm_node ticks once per period, and the recorder keeps every tick."""
+    scenario, _, _, (stamps, _, _) = both
+    ticks = np.diff(stamps) / (COMMAND_PERIOD * 1e9)
+    gaps = [(round(stamps[i] * 1e-9, 3), float(ticks[i])) for i in np.nonzero(
+        np.abs(ticks - 1.0) > 1e-3)[0]]
+    assert not gaps, f'{scenario.name}: /psm/named gaps (s, periods) in the bag: {gaps[:10]}'
+
+
 def test_activations_agree_at_every_tick(both):
-    """Λ of every state and transition, on the lock-step ticks, within the tolerance."""
-    scenario, lock, dds = both
+    """Λ of every state and transition, at each lock-step tick, within the tolerance.
+
+    Compared tick by tick, at the stamps psm_node gave them: the same instant of simulated time
+    in both runs.
+    """
+    scenario, lock, _, (stamps, named, effort) = both
     names = lock.log.edge_names + lock.log.state_names
-    t = lock.log.t
-    inside = (t >= dds.log.t[0]) & (t <= dds.log.t[-1])
-    a = _activations(lock.log, names)[inside]
-    b = np.stack([np.interp(t[inside], dds.log.t, col)
-                  for col in _activations(dds.log, names).T], axis=1)
+    a_lock = _activations(lock.log, names)
+    t_lock = np.round(lock.log.t * 1e9).astype(np.int64)
+    common, i_lock, i_dds = np.intersect1d(t_lock, stamps, return_indices=True)
+    a = a_lock[i_lock]
+    b = effort[i_dds][:, [named.index(n) for n in names]]
     diff = np.abs(a - b)
     worst = np.unravel_index(np.argmax(diff), diff.shape)
     rms = float(np.sqrt(np.mean(diff ** 2)))
-    print(f'\n{scenario.name}: max |ΔΛ| {diff.max():.4f} ({names[worst[1]]} at '
-          f'{t[inside][worst[0]]:.2f} s), RMS {rms:.5f}')
-    assert inside.mean() > 0.99, 'the DDS run did not cover the scenario'
+    print(f'\n{scenario.name}: {len(common)} ticks, max |ΔΛ| {diff.max():.4f} '
+          f'({names[worst[1]]} at {common[worst[0]] * 1e-9:.3f} s), RMS {rms:.5f}')
+    inside = (t_lock >= stamps[0]) & (t_lock <= stamps[-1])
+    assert len(common) >= 0.99 * inside.sum(), 'the DDS run did not cover the scenario'
     assert diff.max() <= MAX_ACTIVATION_DIFFERENCE
     assert rms <= RMS_ACTIVATION_DIFFERENCE
 
 
 def test_one_command_per_period_and_the_same_smoothness(both):
     """No tick missed over DDS, and the commands are as smooth as the evaluated ones."""
-    scenario, lock, dds = both
+    scenario, lock, dds, _ = both
     span = dds.log.t <= lock.log.t[-1] + 1e-6  # the DDS run goes on while it is stopped
     q_dds = dds.log.q_cmd[span]
     ticks = np.round(np.diff(dds.log.t[span]) / COMMAND_PERIOD).astype(int)

@@ -32,7 +32,7 @@ from controller_node_fixtures import start_controller_node  # noqa: E402
 from handover_node import interfaces as topics  # noqa: E402
 from handover_node.decision.cues import CueConfig  # noqa: E402
 from handover_node.robot import ARM_JOINTS, FINGER_JOINTS, Q_HOME  # noqa: E402
-from handover_node.ros.qos import COMMAND_QOS, LATCHED_QOS, RELIABLE_QOS  # noqa: E402
+from handover_node.ros.qos import CONTROL_QOS, LATCHED_QOS, RELIABLE_QOS  # noqa: E402
 from psm_node_fixtures import Harness, Person, start_psm_node  # noqa: E402
 from psm_tools.waiting import wait_for  # noqa: E402
 
@@ -92,9 +92,9 @@ class Robot:
         self.refused: List[bool] = []
         node = harness.node
         node.create_subscription(Float64MultiArray, topics.ARM_COMMANDS, self._on_arm,
-                                 COMMAND_QOS)
+                                 CONTROL_QOS)
         node.create_subscription(Float64MultiArray, topics.GRIPPER_COMMANDS, self._on_gripper,
-                                 COMMAND_QOS)
+                                 CONTROL_QOS)
         node.create_subscription(Bool, topics.RELEASE_REFUSED,
                                  lambda m: self._add(bool(m.data)), LATCHED_QOS)
         node.create_subscription(PoseStamped, topics.TCP_POSE, self._on_tcp, RELIABLE_QOS)
