@@ -16,9 +16,10 @@ Baseline in the same run: the same topology of processes with no work in them ("
 bridge publishing ``/clock`` and ``/joint_states`` at 250 Hz, a psm_node publishing its five
 messages and a controller its commands on every tick, a person at 30 Hz, and the same recorder.
 Its CPU is the floor that rclpy and the middleware cost for these streams on this machine.
+Both run on the same DDS transport (``--transport``, by default the nodes' own: UDP).
 
     .venv/bin/python benchmarks/bench_realtime.py [--scenarios switch_left_to_right turn_away]
-        [--rtf 1.0] [--no-bare]
+        [--rtf 1.0] [--no-bare] [--transport UDPv4]
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ import psutil  # noqa: E402
 
 from handover_node import interfaces as topics  # noqa: E402
 from psm_tools.bagio import read_messages  # noqa: E402
+from psm_tools.bringup import DEFAULT_TRANSPORT, TRANSPORTS  # noqa: E402
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E402
 
 PERIOD = 0.004
@@ -74,7 +76,8 @@ def _ticks(bag: pathlib.Path, duration: float) -> dict:
     return out
 
 
-def run_system(scenario: str, rtf: float, work: pathlib.Path, lockstep: bool = False) -> dict:
+def run_system(scenario: str, rtf: float, work: pathlib.Path, lockstep: bool = False,
+               transport: str = DEFAULT_TRANSPORT) -> dict:
     """Run one scenario with the recorder; return CPU (% of a core of wall time) and ticks.
 
     With ``lockstep`` (and ``rtf`` 0: as fast as the processes allow) no tick is missed, and
@@ -86,7 +89,8 @@ def run_system(scenario: str, rtf: float, work: pathlib.Path, lockstep: bool = F
     from sim_bridge.scenario import load_scenario
     duration = load_scenario(resolve_scenario(scenario)).duration
     run_dir = work / f'system_{scenario}{"_lockstep" if lockstep else ""}'
-    with Bringup(run_dir, scenario, real_time_factor=rtf, lockstep=lockstep) as system:
+    with Bringup(run_dir, scenario, real_time_factor=rtf, lockstep=lockstep,
+                 transport=transport) as system:
         system.start()
         c0, w0 = _cpu(system.procs), time.monotonic()
         system.run(duration)
@@ -226,15 +230,16 @@ def bare_role(role: str, seconds: float) -> int:
     return 0
 
 
-def run_bare(seconds: float, work: pathlib.Path) -> dict:
+def run_bare(seconds: float, work: pathlib.Path, transport: str = DEFAULT_TRANSPORT) -> dict:
     """Run the bare topology with the recorder for ``seconds``; return CPU per process."""
     bag = work / 'bare_bag'
+    env = {'FASTDDS_BUILTIN_TRANSPORTS': transport}
     rec = NodeProcess(python_module_cmd('psm_tools.bag_record', '--out', str(bag), '--all',
                                         '--package', '--quiet', '--ros-args', '-p',
-                                        'use_sim_time:=true'), name='recorder')
+                                        'use_sim_time:=true'), name='recorder', env=env)
     time.sleep(2.0)
     roles = [NodeProcess([sys.executable, __file__, '--bare-role', r, '--seconds',
-                          str(seconds + 10)], name=r)
+                          str(seconds + 10)], name=r, env=env)
              for r in ('psm', 'controller', 'human', 'bridge')]
     procs = [rec] + roles
     time.sleep(3.0)
@@ -254,6 +259,8 @@ def main(argv=None) -> int:
     parser.add_argument('--no-bare', action='store_true', help='skip the baseline')
     parser.add_argument('--no-cost', action='store_true',
                         help='skip the lockstep runs that measure CPU per simulated second')
+    parser.add_argument('--transport', default=DEFAULT_TRANSPORT, choices=TRANSPORTS,
+                        help="the processes' DDS transport (default %(default)s, the nodes')")
     parser.add_argument('--bare-role', help=argparse.SUPPRESS)
     parser.add_argument('--seconds', type=float, default=20.0, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -265,19 +272,21 @@ def main(argv=None) -> int:
     rows = []
     for scenario in args.scenarios:
         print(f'running {scenario} at rtf {args.rtf:g} ...', file=sys.stderr, flush=True)
-        rows.append((scenario, run_system(scenario, args.rtf, work)))
+        rows.append((scenario, run_system(scenario, args.rtf, work,
+                                          transport=args.transport)))
     costs = []
     for scenario in ([] if args.no_cost else args.scenarios):
         print(f'running {scenario} in lockstep as fast as possible ...', file=sys.stderr,
               flush=True)
-        costs.append((scenario, run_system(scenario, 0.0, work, lockstep=True)))
-    bare = None if args.no_bare else run_bare(20.0, work)
+        costs.append((scenario, run_system(scenario, 0.0, work, lockstep=True,
+                                           transport=args.transport)))
+    bare = None if args.no_bare else run_bare(20.0, work, args.transport)
     names = ['sim_bridge', 'human_sim', 'psm_node', 'handover_controller', 'scene_publisher',
              'recorder']
     bare_names = {'sim_bridge': 'bridge', 'human_sim': 'human', 'psm_node': 'psm',
                   'handover_controller': 'controller', 'recorder': 'recorder'}
-    print(f'\n### The whole system at rtf {args.rtf:g} with the recorder (this machine: '
-          f'{psutil.cpu_count()} cores)\n')
+    print(f'\n### The whole system at rtf {args.rtf:g} with the recorder, on {args.transport} '
+          f'(this machine: {psutil.cpu_count()} cores)\n')
     print('| scenario | psm_node ticks published / expected | controller ticks published / '
           'expected | tick period p99, psm_node / controller (ms; nominal 4) | '
           'sim s per wall s |')

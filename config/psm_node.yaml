@@ -19,7 +19,7 @@ psm_node:
     diagnostics_period: 1.0     # s, wall time
     state_rate: 10.0            # Hz, /psm/state: on a change of the dominant, else at most this
     executor: events            # events (rclpy EventsExecutor, ~3x less CPU) | single
-    resume_timeout: 3.0         # s, wall time: wait for /handover/events at start (0: never)
+    resume_timeout: 6.0         # s, wall time: wait for /handover/events at start (0: never)
     cues:
       ready_distance_near: 1.3  # m, readiness 1 nearer than this (torso to robot base)
       ready_distance_far: 2.0   # m, readiness 0 farther than this

@@ -23,7 +23,8 @@ from std_msgs.msg import Bool, Float64, Float64MultiArray, String
 
 from handover_node import interfaces as topics
 from handover_node.decision.cues import CUE_NAMES, REJECT_REASONS
-from handover_node.decision.parameters import build_decision, cue_changes, gain_specs, SPECS
+from handover_node.decision.parameters import (build_decision, cue_changes, gain_specs,
+                                               RESUME_HISTORY_WAIT, SPECS)
 from handover_node.errors import ConfigError
 from handover_node.parameters import check_changes
 from handover_node.ros import messages, psm_messages
@@ -131,11 +132,13 @@ class PSMNode(Node):
 
         Before the publishers exist, so that nothing waiting for psm_node (the bridge's start)
         starts before it knows its state. It waits up to ``timeout`` s for a publisher of the
-        events, then up to ``timeout`` s more for their history: a reliable writer that has
-        not matched this reader yet when the reader matched it sends the history only at its
-        next heartbeat (3 s in Fast DDS), so the first events may come well after the match.
-        The history is read once :data:`_RESUME_SETTLE` passes without a new event. Returns
-        the ResumePoint, or None without events.
+        events (a new participant may only be discovered at the others' next announcement,
+        3 s apart in Fast DDS), then up to ``RESUME_HISTORY_WAIT`` s (at most ``timeout``) for
+        their history: a reliable writer that has not matched this reader yet
+        when the reader matched it sends the history only at its next heartbeat, so the first
+        events may come well after the match. The history is read once
+        :data:`_RESUME_SETTLE` passes without a new event. Returns the ResumePoint, or None
+        without events.
         """
         if timeout <= 0.0:
             return None
@@ -144,6 +147,7 @@ class PSMNode(Node):
         self.subs_events = sub  # kept: a later reset of the world starts the task again
         executor = SingleThreadedExecutor(context=self.context)
         executor.add_node(self)
+        history_wait = min(timeout, RESUME_HISTORY_WAIT)
         start = time.monotonic()
         matched = None
         try:
@@ -152,7 +156,7 @@ class PSMNode(Node):
                 if matched is None and now - start >= timeout:
                     break  # no publisher
                 if matched is not None and (
-                        now - matched >= timeout or events
+                        now - matched >= history_wait or events
                         and now - max(matched, self._event_wall) >= _RESUME_SETTLE):
                     break  # the history never came, or it has come
                 executor.spin_once(timeout_sec=0.02)
@@ -164,7 +168,7 @@ class PSMNode(Node):
         self._live_events = True
         if not events:
             why = (f'no publisher of {topics.EVENTS} within {timeout:g} s' if matched is None
-                   else f'its publisher sent no {topics.EVENTS} within {timeout:g} s')
+                   else f'its publisher sent no {topics.EVENTS} within {history_wait:g} s')
             self.get_logger().info(f'psm_node: starting at home ({why})')
             return None
         point = self.core.resume(events)

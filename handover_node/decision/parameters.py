@@ -18,8 +18,8 @@ from handover_node.errors import ConfigError
 from handover_node.parameters import ParameterSpec, resolve
 from handover_node.robot import BASE_FRAME, TCP_FRAME
 
-__all__ = ['SPECS', 'CUE_RANGES', 'GAIN_RANGE', 'GAIN_RANGES', 'gain_specs', 'cue_config',
-           'build_decision', 'cue_changes']
+__all__ = ['SPECS', 'RESUME_HISTORY_WAIT', 'CUE_RANGES', 'GAIN_RANGE', 'GAIN_RANGES',
+           'gain_specs', 'cue_config', 'build_decision', 'cue_changes']
 
 #: Run-time changeable cue thresholds: ``cues.<field>`` -> (min, max, unit).
 CUE_RANGES = {
@@ -38,6 +38,10 @@ CUE_RANGES = {
 }
 #: Range of every ``gains.<name>`` parameter but those of :data:`GAIN_RANGES`.
 GAIN_RANGE = (-20.0, 20.0)
+#: Wall seconds the history of /handover/events may take after its publisher matched psm_node's
+#: reader at start: a reliable writer that had not matched the reader yet sends it at its next
+#: heartbeat (every 3 s in Fast DDS), and a loaded machine adds to that.
+RESUME_HISTORY_WAIT = 4.0
 #: Gains with a range of their own: name -> (min, max, what it means).
 GAIN_RANGES = {
     'preference': (-1.0, 1.0, "the robot's preferred hand: 1 the person's right, -1 the left, "
@@ -70,9 +74,11 @@ SPECS: List[ParameterSpec] = [
     ParameterSpec('executor', 'events',
                   "'events' (rclpy EventsExecutor, about 3x less CPU) or 'single' "
                   '(SingleThreadedExecutor)', choices=('events', 'single')),
-    ParameterSpec('resume_timeout', 3.0,
-                  'At start, wait up to this long (s, wall time) for /handover/events and take '
-                  'the task up where they left it (a restart); 0: always start at home',
+    ParameterSpec('resume_timeout', 6.0,
+                  'At start, wait up to this long (s, wall time) for a publisher of '
+                  f'/handover/events, then up to {RESUME_HISTORY_WAIT:g} s for its history, and '
+                  'take the task up where '
+                  'the events left it (a restart); 0: always start at home',
                   range=(0.0, 60.0)),
 ] + [
     ParameterSpec(f'cues.{name}', getattr(_CUE_DEFAULTS, name),

@@ -255,12 +255,6 @@ def test_params_file_is_loaded(repo_root):
         proc.stop()
 
 
-#: s: psm_node's resume_timeout in the history test; the graph can take seconds to show it the
-#: test's publisher on a loaded machine (more than the default 3 s), and the test is about the
-#: wait after the match
-LATE_HISTORY_TIMEOUT = 8.0
-
-
 @pytest.mark.parametrize('late', [None, 1.0])
 def test_a_started_node_reads_an_event_history_that_comes_after_the_match(late):
     """History 1 s after the match (a writer's next heartbeat) is read; no history: home.
@@ -271,14 +265,14 @@ def test_a_started_node_reads_an_event_history_that_comes_after_the_match(late):
     import rclpy
     from rclpy.node import Node
     from std_msgs.msg import String
+    from handover_node.decision.parameters import RESUME_HISTORY_WAIT
     from handover_node.interfaces import EVENTS
     from handover_node.ros.qos import EVENTS_QOS
     context = rclpy.Context()
     rclpy.init(context=context)
     node = Node('psm_test_events', context=context)
     pub = node.create_publisher(String, EVENTS, EVENTS_QOS)
-    proc = NodeProcess(psm_node_cmd(f'resume_timeout:={LATE_HISTORY_TIMEOUT}'),
-                       name='psm_node_late_events')
+    proc = NodeProcess(psm_node_cmd(), name='psm_node_late_events')
     try:
         assert wait_for(lambda: pub.get_subscription_count() > 0, 20.0), proc.output
         if late is not None:
@@ -287,9 +281,8 @@ def test_a_started_node_reads_an_event_history_that_comes_after_the_match(late):
                 pub.publish(String(data=event))
         expected = ('resuming at holding ' if late is not None
                     else 'its publisher sent no /handover/events within '
-                    f'{LATE_HISTORY_TIMEOUT:g} s')
-        assert proc.wait_for_output(expected, timeout=2 * LATE_HISTORY_TIMEOUT + 10.0), \
-            proc.output
+                    f'{RESUME_HISTORY_WAIT:g} s')
+        assert proc.wait_for_output(expected, timeout=RESUME_HISTORY_WAIT + 20.0), proc.output
     finally:
         proc.stop()
         node.destroy_node()
