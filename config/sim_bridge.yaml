@@ -37,7 +37,7 @@ sim_bridge:
     # for slow nodes instead of them missing ticks; for tests and evaluation over DDS). Off: run at
     # real_time_factor whatever the nodes do, as a robot does.
     lockstep: false
-    lockstep_timeout: 1.0  # wall s to wait for the command in lockstep before stepping anyway
+    lockstep_timeout: 5.0  # wall s to wait for the command in lockstep before stepping anyway
     start_paused: false
     # internal: this node publishes /clock; follow: step the physics to an external /clock
     # (psm-bag-play --clock of a recorded bag).

@@ -28,7 +28,7 @@ __all__ = [
     'OBJECT_POSE', 'EVENTS', 'EVENT_GRASPED', 'EVENT_HANDED_OVER', 'EVENT_DROPPED',
     'EVENT_RESET', 'ROBOT_DESCRIPTION', 'SCENE_MARKERS', 'TF', 'TF_STATIC',
     'QosSpec', 'SENSOR_QOS', 'RELIABLE_QOS', 'CONTROL_QOS', 'LATCHED_QOS', 'EVENTS_QOS', 'TF_QOS',
-    'Stream', 'STREAMS',
+    'Stream', 'STREAMS', 'LOCKSTEP_TIMEOUT',
 ]
 
 # --- the person (human_sim, a body tracker adapter, or a bag) -----------------------------------
@@ -142,3 +142,9 @@ STREAMS = {
     TF_STATIC: Stream('tf2_msgs/msg/TFMessage', LATCHED_QOS),
     DIAGNOSTICS: Stream('diagnostic_msgs/msg/DiagnosticArray', RELIABLE_QOS),
 }
+
+#: Wall seconds a clock source in lockstep (sim_bridge's ``lockstep_timeout``, ``psm-bag-play
+#: --lockstep-timeout``) waits for the arm command that answers a clock step before it steps
+#: anyway: longer than a loaded machine stalls a process, short enough that a node that is gone
+#: does not hold the run for good.
+LOCKSTEP_TIMEOUT = 5.0

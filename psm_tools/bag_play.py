@@ -28,6 +28,7 @@ from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rosbags.rosbag2 import Reader
 
+from handover_node.interfaces import LOCKSTEP_TIMEOUT
 from handover_node.ros.qos import CONTROL_QOS
 from psm_tools.bagio import bag_qos_to_rclpy, ros_message_class
 
@@ -47,8 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--lockstep', default=None, metavar='TOPIC',
                    help='with --clock: each clock step waits for a message on TOPIC (once the '
                         'first has come)')
-    p.add_argument('--lockstep-timeout', type=float, default=1.0, metavar='S',
-                   help='longest wait of a lockstep clock step (default 1 s)')
+    p.add_argument('--lockstep-timeout', type=float, default=LOCKSTEP_TIMEOUT, metavar='S',
+                   help='longest wait of a lockstep clock step (default %(default)g s)')
     p.add_argument('--start-offset', type=float, default=0.0, metavar='S',
                    help='skip the first S seconds of the bag')
     p.add_argument('--delay', type=float, default=0.5, metavar='D',

@@ -69,8 +69,9 @@ BRIDGE_SPECS: List[ParameterSpec] = [
                   'Step the physics only once the arm command of the current period has arrived '
                   '(the simulation waits for slow nodes instead of them missing ticks); off: run '
                   'at real_time_factor whatever the nodes do, as a robot does'),
-    ParameterSpec('lockstep_timeout', 1.0,
-                  'Wall seconds to wait for the command in lockstep before stepping anyway',
+    ParameterSpec('lockstep_timeout', interfaces.LOCKSTEP_TIMEOUT,
+                  'Wall seconds to wait for the command in lockstep before stepping anyway (a '
+                  'node stalled longer, on a loaded machine, then misses ticks)',
                   range=(0.001, 60.0)),
     ParameterSpec('start_paused', _B.start_paused,
                   'Start with the physics paused (resume with ~/set_pause false)'),
