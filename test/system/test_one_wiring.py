@@ -32,8 +32,8 @@ SCENARIOS = ['left_hand', 'switch_left_to_right', 'turn_away']
 COMMAND_PERIOD = 1.0 / 250.0
 #: largest |ΔΛ| of any state or transition at any tick, and its RMS over the run (measured tick
 #: by tick in the three scenarios: at most 0.0001 and 0.00003 on an idle machine; 0.0031 and
-#: 0.00017 in left_hand with two busy processes beside it, where a pose of the person can reach
-#: psm_node one tick earlier or later)
+#: 0.00017 in left_hand with two busy processes beside it: the person's poses are not part of
+#: the lockstep, so under load one can reach psm_node a tick earlier or later)
 MAX_ACTIVATION_DIFFERENCE = 0.02
 RMS_ACTIVATION_DIFFERENCE = 0.002
 #: s: the handover at the same time (measured: 3-7 ms later over DDS, where the event's time is
