@@ -6,7 +6,8 @@ Each scenario runs twice: through :class:`sim_bridge.system.HandoverSystem` in l
 ``lockstep`` (its physics waits for each period's command), so that a loaded test machine makes
 the run slower, never different. The two must agree: the same physics outcome, the handover at
 the same time (within 0.1 s), the activations of every state and transition within a stated
-tolerance at every tick, one command per period, and the same smoothness.
+tolerance at every tick (at the stamps psm_node gave them; the bag must hold every tick), one
+command per period, and the same smoothness.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ pytest.importorskip('rclpy')
 from handover_node.config_files import resolve_scenario  # noqa: E402
 from psm_tools.analysis import (handover_time, jerk_integral, limit_ratios,  # noqa: E402
                                 outcome_from_events)
-from handover_node.interfaces import NAMED  # noqa: E402
+from handover_node.interfaces import DIAGNOSTICS, NAMED  # noqa: E402
 from psm_tools.bag_analysis import load_run  # noqa: E402
 from psm_tools.bagio import read_messages  # noqa: E402
 from psm_tools.bringup import Bringup  # noqa: E402
@@ -46,7 +47,8 @@ def both(request, tmp_path_factory):
     """Run one scenario in lock step and over DDS.
 
     Returns (scenario, lock-step log, bag run, psm_node's ticks in the bag): the ticks as
-    (stamps in ns, names, activations), one row per ``/psm/named`` message.
+    (stamps in ns, names, activations), one row per ``/psm/named`` message, and the times the
+    bridge stepped without the period's command (its last ``lockstep_timeouts``).
     """
     path = resolve_scenario(request.param)
     scenario = load_scenario(path)
@@ -60,10 +62,15 @@ def both(request, tmp_path_factory):
 
 
 def _named_ticks(bag_dir):
-    """Return (stamps ns, names, (T, k) activations) of the bag's ``/psm/named`` messages."""
-    msgs = [m for _, _, m in read_messages(bag_dir, [NAMED])]
+    """Return ``/psm/named`` (stamps ns, names, (T, k) activations) and lockstep timeouts."""
+    recorded = read_messages(bag_dir, [NAMED, DIAGNOSTICS])
+    msgs = [m for topic, _, m in recorded if topic == NAMED]
     stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in msgs])
-    return stamps, list(msgs[0].name), np.array([list(m.effort) for m in msgs])
+    timeouts = [int(kv.value) for topic, _, m in recorded if topic == DIAGNOSTICS
+                for status in m.status if status.name == 'sim_bridge'
+                for kv in status.values if kv.key == 'lockstep_timeouts']
+    return (stamps, list(msgs[0].name), np.array([list(m.effort) for m in msgs]),
+            timeouts[-1] if timeouts else None)
 
 
 def _activations(log, names):
@@ -93,7 +100,7 @@ def test_same_physics_outcome_and_handover_time(both):
 
 def test_the_bag_holds_every_psm_tick(both):
     """Over DDS psm_node ticks once per period, and the recorder keeps every tick."""
-    scenario, _, _, (stamps, _, _) = both
+    scenario, _, _, (stamps, _, _, _) = both
     ticks = np.diff(stamps) / (COMMAND_PERIOD * 1e9)
     gaps = [(round(stamps[i] * 1e-9, 3), float(ticks[i])) for i in np.nonzero(
         np.abs(ticks - 1.0) > 1e-3)[0]]
@@ -106,7 +113,7 @@ def test_activations_agree_at_every_tick(both):
     Compared tick by tick, at the stamps psm_node gave them: the same instant of simulated time
     in both runs.
     """
-    scenario, lock, _, (stamps, named, effort) = both
+    scenario, lock, _, (stamps, named, effort, _) = both
     names = lock.log.edge_names + lock.log.state_names
     a_lock = _activations(lock.log, names)
     t_lock = np.round(lock.log.t * 1e9).astype(np.int64)
@@ -126,11 +133,12 @@ def test_activations_agree_at_every_tick(both):
 
 def test_one_command_per_period_and_the_same_smoothness(both):
     """No tick missed over DDS, and the commands are as smooth as the evaluated ones."""
-    scenario, lock, dds, _ = both
+    scenario, lock, dds, (_, _, _, timeouts) = both
     span = dds.log.t <= lock.log.t[-1] + 1e-6  # the DDS run goes on while it is stopped
     q_dds = dds.log.q_cmd[span]
     ticks = np.round(np.diff(dds.log.t[span]) / COMMAND_PERIOD).astype(int)
-    assert np.all(ticks == 1), f'missed ticks over DDS: {np.unique(ticks, return_counts=True)}'
+    assert np.all(ticks == 1), (f'missed ticks over DDS: {np.unique(ticks, return_counts=True)}'
+                                f'; the bridge stepped without the command {timeouts} times')
     assert abs(len(q_dds) - len(lock.log.q_cmd)) <= 1, (len(lock.log.q_cmd), len(q_dds))
     ratios_lock = limit_ratios(lock.log.q_cmd, COMMAND_PERIOD)
     ratios_dds = limit_ratios(q_dds, COMMAND_PERIOD)
