@@ -134,11 +134,10 @@ class PSMNode(Node):
         starts before it knows its state. It waits up to ``timeout`` s for a publisher of the
         events (a new participant may only be discovered at the others' next announcement,
         3 s apart in Fast DDS), then up to ``RESUME_HISTORY_WAIT`` s (at most ``timeout``) for
-        their history: a reliable writer that has not matched this reader yet
-        when the reader matched it sends the history only at its next heartbeat, so the first
-        events may come well after the match. The history is read once
-        :data:`_RESUME_SETTLE` passes without a new event. Returns the ResumePoint, or None
-        without events.
+        their history: a reliable writer that has not matched this reader yet when the reader
+        matched it sends the history only at its next heartbeat, so the first events may come
+        well after the match. The history is read once :data:`_RESUME_SETTLE` passes without a
+        new event. Returns the ResumePoint, or None without events.
         """
         if timeout <= 0.0:
             return None
