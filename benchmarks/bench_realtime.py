@@ -40,7 +40,7 @@ import psutil  # noqa: E402
 
 from handover_node import interfaces as topics  # noqa: E402
 from psm_tools.bagio import read_messages  # noqa: E402
-from psm_tools.bringup import DEFAULT_TRANSPORT, TRANSPORTS  # noqa: E402
+from psm_tools.bringup import DEFAULT_TRANSPORT, transport_env, TRANSPORTS  # noqa: E402
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all  # noqa: E402
 
 PERIOD = 0.004
@@ -233,7 +233,7 @@ def bare_role(role: str, seconds: float) -> int:
 def run_bare(seconds: float, work: pathlib.Path, transport: str = DEFAULT_TRANSPORT) -> dict:
     """Run the bare topology with the recorder for ``seconds``; return CPU per process."""
     bag = work / 'bare_bag'
-    env = {'FASTDDS_BUILTIN_TRANSPORTS': transport}
+    env = transport_env(transport)
     rec = NodeProcess(python_module_cmd('psm_tools.bag_record', '--out', str(bag), '--all',
                                         '--package', '--quiet', '--ros-args', '-p',
                                         'use_sim_time:=true'), name='recorder', env=env)

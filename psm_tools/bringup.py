@@ -35,13 +35,22 @@ from handover_node.interfaces import (ARM_COMMANDS, CLOCK, CUES, GRIPPER_COMMAND
 from psm_tools.procs import NodeProcess, python_module_cmd, stop_all
 from sim_bridge.bridge_core import BridgeConfig
 
-__all__ = ['Bringup', 'NODE_NAMES', 'TRANSPORTS', 'DEFAULT_TRANSPORT', 'set_sim_paused']
+__all__ = ['Bringup', 'NODE_NAMES', 'TRANSPORTS', 'DEFAULT_TRANSPORT', 'transport_env',
+           'set_sim_paused']
 
 NODE_NAMES = ('sim_bridge', 'human_sim', 'psm_node', 'handover_controller', 'scene_publisher')
 #: the DDS transports the nodes can be run on (values of Fast DDS's FASTDDS_BUILTIN_TRANSPORTS)
 TRANSPORTS = ('UDPv4', 'SHM', 'DEFAULT')
 #: the nodes' transport unless told otherwise, as the launch file's ``dds_transport``
 DEFAULT_TRANSPORT = 'UDPv4'
+
+
+def transport_env(transport: str) -> dict:
+    """Return the environment that runs a process's DDS on ``transport`` (one of TRANSPORTS)."""
+    if transport not in TRANSPORTS:
+        raise ValueError(f'transport: expected one of {", ".join(TRANSPORTS)}, '
+                         f'got {transport!r}')
+    return {'FASTDDS_BUILTIN_TRANSPORTS': transport}
 
 
 def _ros_args(params_file: pathlib.Path, **overrides) -> list:
@@ -117,9 +126,6 @@ class Bringup:
                  controller_params: Optional[dict] = None,
                  transport: str = DEFAULT_TRANSPORT) -> None:
         """Prepare the bringup; nothing is started yet."""
-        if transport not in TRANSPORTS:
-            raise ValueError(f'transport: expected one of {", ".join(TRANSPORTS)}, '
-                             f'got {transport!r}')
         self.run_dir = pathlib.Path(run_dir)
         self.scenario = scenario
         self.behaviour = behaviour
@@ -127,7 +133,7 @@ class Bringup:
         self.pose_bag = pose_bag
         self.record = record
         self.echo = echo
-        self.env = {'FASTDDS_BUILTIN_TRANSPORTS': transport, **(env or {})}
+        self.env = {**transport_env(transport), **(env or {})}
         self.lockstep = bool(lockstep)
         self.controller_params = dict(controller_params or {})
         self.procs: list[NodeProcess] = []

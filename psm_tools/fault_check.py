@@ -36,7 +36,7 @@ from psm_tools.bagio import read_recorded
 from sim_bridge.bridge_core import BridgeConfig
 
 __all__ = ['RunRecord', 'check_run', 'check_limits', 'check_object', 'check_streams',
-           'check_bag', 'PERIOD']
+           'check_bag', 'bridge_values', 'PERIOD']
 
 #: The control period (s) the commands are differentiated at.
 PERIOD = 0.004
@@ -150,7 +150,7 @@ def _segments(msgs, restarts: Sequence[Tuple[str, float, str]]):
     return commands, bounds[:-1], segments, np.array([m.position[7] for m in commands])
 
 
-def _bridge_values(msgs) -> List[Tuple[float, Dict[str, str]]]:
+def bridge_values(msgs) -> List[Tuple[float, Dict[str, str]]]:
     """Return sim_bridge's ``/diagnostics`` values in the order recorded: ``[(stamp, values)]``."""
     out = []
     for topic, _, m in msgs:
@@ -199,7 +199,7 @@ def _restart_checks(bridge: List[Tuple[float, Dict[str, str]]], record: RunRecor
                     events_before) -> Tuple[bool, str]:
     """Check the restarted nodes: no command jump, psm_node resumed where the task was.
 
-    ``bridge`` is sim_bridge's ``/diagnostics`` (:func:`_bridge_values`).
+    ``bridge`` is sim_bridge's ``/diagnostics`` (:func:`bridge_values`).
     """
     notes, held = [], True
     for name, t, output in record.restarts:
@@ -235,7 +235,7 @@ def check_run(record: RunRecord, end_time: float) -> Dict[str, Tuple[bool, str]]
     out['nodes'] = (not died and not silent,
                     '; '.join([f'{n} exited with {c}' for n, c in died.items()]
                               + [f'{n} silent at the end' for n in silent]) or 'all answering')
-    bridge = _bridge_values(msgs)
+    bridge = bridge_values(msgs)
     out['streams'] = check_streams(bridge)
     if record.restarts:
         out['restart'] = _restart_checks(bridge, record,

@@ -77,8 +77,8 @@ SPECS: List[ParameterSpec] = [
     ParameterSpec('resume_timeout', 6.0,
                   'At start, wait up to this long (s, wall time) for a publisher of '
                   f'/handover/events, then up to {RESUME_HISTORY_WAIT:g} s for its history, and '
-                  'take the task up where '
-                  'the events left it (a restart); 0: always start at home',
+                  'take the task up where the events left it (a restart); 0: always start at '
+                  'home',
                   range=(0.0, 60.0)),
 ] + [
     ParameterSpec(f'cues.{name}', getattr(_CUE_DEFAULTS, name),

@@ -24,6 +24,7 @@ from handover_node.interfaces import DIAGNOSTICS, NAMED  # noqa: E402
 from psm_tools.bag_analysis import load_run  # noqa: E402
 from psm_tools.bagio import read_messages  # noqa: E402
 from psm_tools.bringup import Bringup  # noqa: E402
+from psm_tools.fault_check import bridge_values  # noqa: E402
 from psm_tools.lockstep import run_scenario  # noqa: E402
 from sim_bridge.scenario import load_scenario  # noqa: E402
 
@@ -66,9 +67,7 @@ def _named_ticks(bag_dir):
     recorded = read_messages(bag_dir, [NAMED, DIAGNOSTICS])
     msgs = [m for topic, _, m in recorded if topic == NAMED]
     stamps = np.array([m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in msgs])
-    timeouts = [int(kv.value) for topic, _, m in recorded if topic == DIAGNOSTICS
-                for status in m.status if status.name == 'sim_bridge'
-                for kv in status.values if kv.key == 'lockstep_timeouts']
+    timeouts = [int(v['lockstep_timeouts']) for _, v in bridge_values(recorded)]
     return (stamps, list(msgs[0].name), np.array([list(m.effort) for m in msgs]),
             timeouts[-1] if timeouts else None)
 
