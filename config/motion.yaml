@@ -85,13 +85,16 @@ motion:
     kv: 30.0                # 1/s, velocity loop gain
     velocity_feedforward: 1.0
   # The tempo governor (handover_node.motion.tempo): the phase slows where the mixed reference
-  # would ask more of the arm than velocity_share of the filter's joint velocity limits, or move
+  # would ask more of the arm than velocity_share of the filter's joint velocity limits, or,
+  # by its path's curvature, more than acceleration_share of the acceleration limits, or move
   # the TCP faster than a bound that falls with the distance to the person's nearest hand
-  # (near_speed within near_distance, rising linearly to far_speed at far_distance).
+  # (near_speed within near_distance, rising linearly to far_speed at far_distance). The offer
+  # goal follows its hand at hand.max_speed times the tempo.
   # Off by default: docs/motion.md gives what it changes and what it costs.
   tempo:
     enabled: false
     velocity_share: 0.6
+    acceleration_share: 0.6
     near_distance: 0.10    # m
     near_speed: 0.09       # m/s
     far_distance: 0.35     # m

@@ -115,6 +115,8 @@ TARGETS: Tuple[Target, ...] = (
                     'only_a_refused_opening_is_blocked_and_each_block_counts_once',
                     'a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_closes',
                     'the_tempo_governor_slows_a_fast_reach_only_when_it_is_on',
+                    'the_governor_bounds_the_acceleration_of_the_mixed_path',
+                    'the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo',
                     'an_unknown_finger_opening_holds_no_object',
                     'a_gripper_held_where_its_goal_is_is_not_blocked',
                     'a_hand_beyond_the_release_radius_is_refused',

@@ -192,7 +192,9 @@ class HandConfig:
     ``max_speed`` (m/s): the goal moves towards the perceived hand at most this
     fast (0: jumps), from the default offer pose on the first solve, so a hand swept aside by a
     turning torso in the moment before the readiness cue drops, or a perception glitch, moves
-    the goal by centimetres, while a person adjusting their hand is followed.
+    the goal by centimetres, while a person adjusting their hand is followed. With the tempo
+    governor on the speed is ``max_speed`` times the tempo: the goal's motion is part of the
+    reference a slowed phase slows.
 
     Who picks the handover location: when the person offers a hand, the arm may already be on
     its way to that offer (a robot that leads). If it has gone at least ``lead_progress`` of the
@@ -302,7 +304,9 @@ class LimitConfig:
 class TempoConfig:
     """The tempo governor (:mod:`handover_node.motion.tempo`): when the phase must slow.
 
-    ``velocity_share`` of the joint velocity limits bounds the reference; the TCP speed bound is
+    ``velocity_share`` of the joint velocity limits bounds the reference's velocity and
+    ``acceleration_share`` of the acceleration limits the acceleration its path's curvature
+    asks for (at the tempo, it scales with κ²); the TCP speed bound is
     ``near_speed`` (m/s) within ``near_distance`` (m) of the person's nearest hand, rising
     linearly to ``far_speed`` at ``far_distance``. The tempo falls at up to ``fall_rate`` and
     rises at up to ``rise_rate`` per second, never below ``min_tempo``. The TCP bound is taken at
@@ -313,6 +317,7 @@ class TempoConfig:
 
     enabled: bool = False
     velocity_share: float = 0.6
+    acceleration_share: float = 0.6
     near_distance: float = 0.10
     near_speed: float = 0.09
     far_distance: float = 0.35
@@ -326,7 +331,7 @@ class TempoConfig:
         """Validate."""
         if not isinstance(self.enabled, bool):
             raise ConfigError(f'tempo.enabled must be true or false, got {self.enabled!r}')
-        for f in ('velocity_share', 'min_tempo'):
+        for f in ('velocity_share', 'acceleration_share', 'min_tempo'):
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and 0.0 < v <= 1.0):
                 raise ConfigError(f'tempo.{f} must be in (0, 1], got {v!r}')

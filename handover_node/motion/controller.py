@@ -137,7 +137,7 @@ class HandoverController:
         self.dt = 1.0 / config.command_rate
         limits = JointLimits.franka(config.limits)
         self.filter = LimitFilter(limits, self.dt, config.limits)
-        self.tempo = TempoGovernor(config.tempo, limits.v_max, self.dt)
+        self.tempo = TempoGovernor(config.tempo, limits.v_max, self.dt, limits.a_max)
         mc = config.mixer
         self._goal_cov = mc.goal_std ** 2 * np.eye(7)
         self._min_var = mc.min_std ** 2
@@ -335,8 +335,8 @@ class HandoverController:
                 dist = float(np.linalg.norm(delta))
                 # (time since the last solve, at most one solve interval: a goal that rested or
                 # was held for a while must not jump when the hand starts to move)
-                step = hc.max_speed * min(self._time - hand.last_time,
-                                          max(hc.min_interval, self.dt))
+                step = hc.max_speed * self.tempo.tempo * min(self._time - hand.last_time,
+                                                             max(hc.min_interval, self.dt))
                 if dist > step:
                     goal = start + delta * (step / dist)
             target = goal + np.array([0.0, 0.0, hc.tcp_offset])
@@ -411,6 +411,8 @@ class HandoverController:
         else:
             self._update_hands()
         names, weights, means, covs, vels, grips = [], [], [], [], [], []
+        # the governor's acceleration bound needs the path's curvature (states have none)
+        accs = [] if self.tempo.cfg.enabled else None
         # Components below min_weight of the total are left out: with the λ^p-regularised
         # mixer their pull is below ~(min_weight)^p times the variance ratio (< 1e-6 rad at
         # 1e-4), far under what the limit filter passes in a tick, and skipping them saves
@@ -424,6 +426,8 @@ class HandoverController:
                 means.append(self._goals[s])
                 covs.append(self._goal_cov)
                 vels.append(np.zeros(7))
+                if accs is not None:
+                    accs.append(np.zeros(7))
                 grips.append(self.config.states[s].gripper)
         for name, j, i in self._edges:
             w = lam[j, i]
@@ -436,6 +440,8 @@ class HandoverController:
                 means.append(mu)
                 covs.append(cov)
                 vels.append(vel)
+                if accs is not None:
+                    accs.append(self._prims[name].acceleration(z, zdot))
                 grips.append(self.config.transitions[name].gripper.value(z))
         if not names:
             self.rejected += 1
@@ -443,7 +449,8 @@ class HandoverController:
         wts = np.array(weights)
         wn = wts / wts.sum()
         res = mix_unchecked(np.array(means), np.array(covs), wn, self._regularised,
-                            self._min_var, np.array(vels), self.config.mixer.exponent)
+                            self._min_var, np.array(vels), self.config.mixer.exponent,
+                            None if accs is None else np.array(accs))
         vel = res.velocity
         grip = float(wn @ np.array(grips))
         hand_distance = None
@@ -452,7 +459,8 @@ class HandoverController:
             # the TCP where the command is, and the velocity the reference gives it
             tcp, tcp_velocity = self.kin.tcp_motion(self.filter.p, vel)
             hand_distance = self._hand_distance(tcp)
-            tempo = self.tempo.update(vel, tcp_velocity, hand_distance, elapsed)
+            tempo = self.tempo.update(vel, tcp_velocity, hand_distance, elapsed,
+                                      res.acceleration)
         self._update_object()
         self.release_refused = False
         if grip > self._gripper and not self._release_allowed(hand_distance):

@@ -29,11 +29,16 @@ METHODS = ('regularised', 'product')
 
 @dataclasses.dataclass(frozen=True)
 class MixResult:
-    """Mixed mean (d,), covariance (d, d) and velocity (d,) (zeros without velocities)."""
+    """Mixed mean (d,), covariance (d, d), velocity (d,) and acceleration (d,).
+
+    The velocity is zeros without component velocities, the acceleration None without
+    component accelerations.
+    """
 
     mean: np.ndarray
     cov: np.ndarray
     velocity: np.ndarray
+    acceleration: np.ndarray | None = None
 
 
 def normalise_weights(weights: np.ndarray) -> np.ndarray:
@@ -87,8 +92,11 @@ def mix(means: np.ndarray, covs: np.ndarray, weights: np.ndarray, method: str = 
 
 def mix_unchecked(mu: np.ndarray, cov: np.ndarray, w: np.ndarray, regularised: bool,
                   min_var: float, velocities: np.ndarray | None,
-                  exponent: float = 2.0) -> MixResult:
-    """:func:`mix` without input checks (the controller's hot path); w must sum to 1."""
+                  exponent: float = 2.0, accelerations: np.ndarray | None = None) -> MixResult:
+    """:func:`mix` without input checks (the controller's hot path); w must sum to 1.
+
+    ``accelerations`` (K, d), with ``velocities``, are mixed with the same gains too.
+    """
     d = mu.shape[1]
     if min_var > 0:
         cov = cov + min_var * _eye(d)
@@ -100,13 +108,16 @@ def mix_unchecked(mu: np.ndarray, cov: np.ndarray, w: np.ndarray, regularised: b
     prec = prec * scale[:, None, None]
     if velocities is None:
         rhs = mu[:, :, None]                                       # (K, d, 1)
-    else:
+    elif accelerations is None:
         rhs = np.stack([mu, velocities], axis=2)                   # (K, d, 2)
-    b = (prec @ rhs).sum(axis=0)                                   # (d, 1 or 2)
+    else:
+        rhs = np.stack([mu, velocities, accelerations], axis=2)    # (K, d, 3)
+    b = (prec @ rhs).sum(axis=0)                                   # (d, 1 to 3)
     p_inv = np.linalg.inv(prec.sum(axis=0))
     x = p_inv @ b
     vel = x[:, 1].copy() if velocities is not None else np.zeros(d)
-    return MixResult(x[:, 0].copy(), p_inv, vel)
+    acc = x[:, 2].copy() if rhs.shape[2] == 3 else None
+    return MixResult(x[:, 0].copy(), p_inv, vel, acc)
 
 
 _EYES: dict[int, np.ndarray] = {}

@@ -2,7 +2,8 @@
 
 A ProMP represents a distribution over trajectories ``y(z) = Ψ(z)ᵀ w`` of ``n_dof`` joints with
 ``w ~ N(μ_w, Σ_w)``; ``Ψ`` are normalised Gaussian basis functions of the phase. The velocity is
-``ẏ = dΨ/dz · ż · w``. Weights are ordered joint-major: ``w[d * n_basis + b]``.
+``ẏ = dΨ/dz · ż · w``, and the part of the acceleration the path's curvature makes,
+``d²Ψ/dz² · ż² · w``. Weights are ordered joint-major: ``w[d * n_basis + b]``.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import pathlib
 
 import numpy as np
 
-__all__ = ['ProMP', 'basis', 'basis_derivative', 'default_width']
+__all__ = ['ProMP', 'basis', 'basis_derivative', 'basis_second_derivative', 'default_width']
 
 
 def _centres(n_basis: int) -> np.ndarray:
@@ -43,6 +44,17 @@ def basis_derivative(z: np.ndarray | float, n_basis: int, width: float) -> np.nd
     s = b.sum(axis=-1, keepdims=True)
     ds = db.sum(axis=-1, keepdims=True)
     return (db * s - b * ds) / s ** 2
+
+
+def basis_second_derivative(z: np.ndarray | float, n_basis: int, width: float) -> np.ndarray:
+    """Return ``d²ψ/dz²`` of the normalised basis, shape ``z.shape + (n_basis,)``."""
+    b, db = _raw(z, n_basis, width)
+    diff = np.asarray(z, dtype=float)[..., None] - _centres(n_basis)
+    ddb = (diff ** 2 / width - 1.0) / width * b
+    s = b.sum(axis=-1, keepdims=True)
+    ds = db.sum(axis=-1, keepdims=True)
+    dds = ddb.sum(axis=-1, keepdims=True)
+    return ddb / s - 2.0 * db * ds / s ** 2 - b * dds / s ** 2 + 2.0 * b * ds ** 2 / s ** 3
 
 
 class ProMP:
@@ -176,6 +188,15 @@ class ProMP:
     def velocity(self, z: float, zdot: float) -> np.ndarray:
         """Mean velocity ``dΨ/dz · ż · μ_w`` (n_dof,) at phase z and phase velocity ż (1/s)."""
         return self._mean_mat @ self._psi(z)[1] * zdot
+
+    def acceleration(self, z: float, zdot: float) -> np.ndarray:
+        """Mean acceleration of the path at phase z and phase velocity ż: ``d²Ψ/dz² · ż² · μ_w``.
+
+        The term of the phase's own acceleration (``dΨ/dz · z̈ · μ_w``) is left out: this is
+        what the path's curvature asks of the arm at the rate ż.
+        """
+        return self._mean_mat @ basis_second_derivative(_clip01(z), self.n_basis,
+                                                        self.width) * (zdot * zdot)
 
     def state_distribution(self, z: float, zdot: float) -> tuple[np.ndarray, np.ndarray]:
         """Mean (2 n_dof,) and covariance (2 n_dof, 2 n_dof) of ``(q, q̇)`` at (z, ż)."""

@@ -12,9 +12,11 @@ Each tick it takes the mixed reference velocity, which already carries the tempo
 and the TCP velocity it makes, and forms the demand at full tempo, ``v / κ``. The tempo that
 keeps it within its bounds is
 
-    κ* = min(1, min_j s_v V_j / |v̂_j|, v_tcp(d) / |v̂_tcp|),
+    κ* = min(1, min_j s_v V_j / |v̂_j|, min_j √(s_a A_j / |â_j|), v_tcp(d) / |v̂_tcp|),
 
-with the joint velocity limits ``V`` taken at the share ``s_v`` (``velocity_share``) and a TCP
+with the joint velocity limits ``V`` taken at the share ``s_v`` (``velocity_share``), the
+acceleration limits ``A`` at the share ``s_a`` (``acceleration_share``) for the acceleration the
+path's curvature asks for, ``â = a / κ²`` (a time scaling by κ scales it by κ²), and a TCP
 speed bound that falls with the distance ``d`` from the TCP to the person's nearest hand, in the
 spirit of speed and separation monitoring (ISO/TS 15066): ``v_tcp(d) = near_speed`` within
 ``near_distance`` and rising linearly to ``far_speed`` at ``far_distance``, taken at the distance
@@ -62,12 +64,18 @@ class TempoGovernor:
         Joint velocity limits (rad/s) the share ``velocity_share`` is taken of.
     dt : float
         The controller's tick (s).
+    a_max : ndarray, shape (7,), optional
+        Joint acceleration limits (rad/s²) the share ``acceleration_share`` is taken of (None:
+        no acceleration bound).
 
     """
 
-    def __init__(self, cfg: TempoConfig, v_max: np.ndarray, dt: float) -> None:
+    def __init__(self, cfg: TempoConfig, v_max: np.ndarray, dt: float,
+                 a_max: Optional[np.ndarray] = None) -> None:
         self.cfg = cfg
         self._v_allowed = cfg.velocity_share * np.asarray(v_max, dtype=float)
+        self._a_allowed = (None if a_max is None
+                           else cfg.acceleration_share * np.asarray(a_max, dtype=float))
         self.dt = float(dt)
         self.tempo = 1.0
         #: the tempo the bounds allowed on the last tick (before the rate limits)
@@ -81,13 +89,16 @@ class TempoGovernor:
         self.allowed = 1.0
 
     def update(self, velocity: np.ndarray, tcp_velocity: np.ndarray,
-               hand_distance: Optional[float], elapsed: Optional[float] = None) -> float:
+               hand_distance: Optional[float], elapsed: Optional[float] = None,
+               acceleration: Optional[np.ndarray] = None) -> float:
         """Return the tempo for the next tick from this tick's reference velocities.
 
         ``velocity`` (7,) is the mixed joint reference velocity (rad/s) and ``tcp_velocity``
         (3,) the TCP velocity it makes (m/s), both at the tempo last returned;
         ``hand_distance`` the TCP's distance to the nearest perceived hand (m, None: no hand);
-        ``elapsed`` the time since the last update (s, default one tick).
+        ``elapsed`` the time since the last update (s, default one tick); ``acceleration``
+        (7,) the acceleration the mixed path's curvature asks for at that tempo (rad/s², None:
+        not bounded).
         """
         cfg = self.cfg
         if not cfg.enabled:
@@ -100,6 +111,12 @@ class TempoGovernor:
             demand = float(np.max(v / self._v_allowed)) / kappa
             if demand > 1.0:
                 allowed = 1.0 / demand
+        if acceleration is not None and self._a_allowed is not None:
+            a = np.abs(np.asarray(acceleration, dtype=float))
+            if np.all(np.isfinite(a)):
+                demand = float(np.max(a / self._a_allowed)) / (kappa * kappa)
+                if demand > 1.0:
+                    allowed = min(allowed, 1.0 / math.sqrt(demand))
         speed = float(np.linalg.norm(tcp_velocity))
         tcp = speed / kappa
         ahead = None if hand_distance is None else max(hand_distance - cfg.lookahead * speed,

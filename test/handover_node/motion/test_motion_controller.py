@@ -498,6 +498,26 @@ def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, l
     assert np.linalg.norm(points[-1] - hand) < 0.01
 
 
+def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, library):
+    """A slowed phase slows the goal too: it moves at most tempo × max_speed (a time scaling)."""
+    c = make(config, library)
+    start = _default_point(c)
+    hand = start + np.array([0.0, 0.2, -0.05])
+    hc = config.hand
+    points = []
+    for t, lam, phi, dphi in list(handover_sweep(side='left'))[:1400]:
+        c.set_cues(OFFER_CUES)
+        c.set_hand_positions(left=hand, right=None)
+        c.tempo.tempo = 0.25
+        c.tick(lam, phi, dphi)
+        points.append(c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, hc.tcp_offset])
+    points = np.array(points)
+    steps = np.linalg.norm(np.diff(np.vstack([start, points]), axis=0), axis=1)
+    full = hc.max_speed * max(hc.min_interval, DT)
+    assert 0.2 * full < steps.max() <= 0.25 * full + 1e-3, (steps.max(), full)
+    assert np.linalg.norm(points[-1] - hand) < 0.05
+
+
 def test_a_release_from_the_default_offer_starts_where_the_arm_waits(config, library):
     """With no hand perceived the primitives into and out of an offer meet its default pose.
 
@@ -635,6 +655,24 @@ def test_the_tempo_governor_slows_a_fast_reach_only_when_it_is_on(config, librar
             tempos[on].append(c.tick(lam, phi, dphi).tempo)
     assert all(k == 1.0 for k in tempos[False])
     assert min(tempos[True]) < 0.9
+
+
+def test_the_governor_bounds_the_acceleration_of_the_mixed_path(config, library):
+    """Only the acceleration bound can slow here: the share decides whether the phase slows."""
+    from handover_node.motion.config import TempoConfig
+    free = dict(enabled=True, velocity_share=1.0, far_speed=100.0, near_speed=100.0,
+                lookahead=0.0)
+    tempos = {}
+    for share in (0.01, 1.0):
+        cfg = dataclasses.replace(config, tempo=TempoConfig(acceleration_share=share, **free))
+        c = make(cfg, library)
+        tempos[share] = []
+        for t, lam, phi, dphi in handover_sweep(side='left'):
+            if t > 4.0:
+                break
+            tempos[share].append(c.tick(lam, phi, dphi).tempo)
+    assert min(tempos[0.01]) < 0.5
+    assert min(tempos[1.0]) > min(tempos[0.01]) + 0.3
 
 
 def test_a_closing_gripper_stopped_by_an_object_holds_it_before_the_command_closes(config,

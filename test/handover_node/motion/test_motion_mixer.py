@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from handover_node.motion.mixer import goal_pull, mix, normalise_weights
+from handover_node.motion.mixer import goal_pull, mix, mix_unchecked, normalise_weights
 
 
 def random_spd(rng, d=7, scale=0.01):
@@ -42,6 +42,12 @@ def test_closed_forms():
     # velocities are mixed with the same gains as positions
     res = mix(mu, covs, w, velocities=2 * mu)
     assert np.allclose(res.velocity, 2 * res.mean)
+    assert res.acceleration is None
+    # ... and so are accelerations, which leave the mean and velocity as they were
+    wn = w / w.sum()
+    acc = mix_unchecked(mu, covs, wn, True, 0.0, 2 * mu, 2.0, -3 * mu)
+    assert np.allclose(acc.acceleration, -3 * res.mean)
+    assert np.allclose(acc.mean, res.mean) and np.allclose(acc.velocity, res.velocity)
 
 
 def test_mixed_mean_continuous_in_lambda():

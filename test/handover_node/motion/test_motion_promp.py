@@ -5,7 +5,7 @@ import pytest
 
 from handover_node.motion.config import MotionConfig
 from handover_node.motion.library import MotionLibrary
-from handover_node.motion.promp import ProMP, basis, basis_derivative
+from handover_node.motion.promp import ProMP, basis, basis_derivative, basis_second_derivative
 
 
 @pytest.fixture(scope='module')
@@ -30,6 +30,9 @@ def test_basis_is_normalised_and_derivative_matches():
     h = 1e-6
     fd = (basis(z + h, 12, 0.01) - basis(z - h, 12, 0.01)) / (2 * h)
     assert np.max(np.abs(fd - basis_derivative(z, 12, 0.01))) < 1e-5
+    h = 1e-5
+    fd2 = (basis_derivative(z + h, 12, 0.01) - basis_derivative(z - h, 12, 0.01)) / (2 * h)
+    assert np.max(np.abs(fd2 - basis_second_derivative(z, 12, 0.01))) < 1e-3 * np.max(np.abs(fd2))
 
 
 def test_learning_reproduces_mean_and_spread():
@@ -75,6 +78,17 @@ def test_velocity_is_phase_derivative_times_phase_velocity(library):
     m, c = p.state_distribution(0.4, 0.5)
     assert m.shape == (14,) and c.shape == (14, 14)
     assert np.allclose(m[:7], p.mean(0.4)) and np.allclose(m[7:], p.velocity(0.4, 0.5))
+
+
+def test_path_acceleration_is_the_second_phase_derivative_times_the_rate_squared(library):
+    p = library.primitives['at_object->holding']
+    h = 1e-4
+    for z in (0.1, 0.35, 0.5, 0.9):
+        fd = (p.mean(z + h) - 2 * p.mean(z) + p.mean(z - h)) / h ** 2
+        assert np.allclose(p.acceleration(z, 0.7), 0.49 * fd, rtol=1e-4, atol=1e-3)
+    assert np.allclose(p.acceleration(0.5, 0.0), 0.0)
+    # the sign of the phase velocity does not change the path's curvature
+    assert np.allclose(p.acceleration(0.5, -0.7), p.acceleration(0.5, 0.7))
 
 
 def test_conditioning_hits_via_point_and_shrinks_cov(library):

@@ -52,6 +52,26 @@ def test_near_the_hand_the_tcp_slows_to_the_near_speed():
     assert np.linalg.norm(tcp * g.tempo) == pytest.approx(ON.near_speed, rel=1e-3)
 
 
+def test_an_acceleration_over_its_share_slows_the_phase_by_its_square_root():
+    a_max = np.full(7, 10.0)
+    g = TempoGovernor(ON, V, DT, a_max)
+    demand = 4.0 * ON.acceleration_share * a_max   # four times the bound, at full tempo
+    for _ in range(300):
+        # the path's acceleration scales with the square of the tempo it was made at
+        tempo = g.update(np.zeros(7), np.zeros(3), None, acceleration=demand * g.tempo ** 2)
+    assert tempo == pytest.approx(0.5, abs=1e-3)
+    within = TempoGovernor(ON, V, DT, a_max)
+    a = 0.9 * ON.acceleration_share * a_max
+    assert all(within.update(np.zeros(7), np.zeros(3), None, acceleration=a) == 1.0
+               for _ in range(50))
+    # without acceleration limits, or without an acceleration, nothing is bounded
+    assert TempoGovernor(ON, V, DT).update(np.zeros(7), np.zeros(3), None,
+                                           acceleration=100 * a_max) == 1.0
+    assert TempoGovernor(ON, V, DT, a_max).update(np.zeros(7), np.zeros(3), None) == 1.0
+    nan = TempoGovernor(ON, V, DT, a_max)
+    assert nan.update(np.zeros(7), np.zeros(3), None, acceleration=np.full(7, np.nan)) == 1.0
+
+
 def test_the_lookahead_slows_before_the_tcp_is_near():
     ahead = dataclasses.replace(ON, lookahead=0.2)
     g0, g1 = TempoGovernor(ON, V, DT), TempoGovernor(ahead, V, DT)
@@ -87,6 +107,7 @@ def test_a_non_finite_reference_does_not_change_the_joint_bound():
 
 @pytest.mark.parametrize('field, value', [
     ('velocity_share', 0.0), ('velocity_share', 1.5), ('min_tempo', 0.0),
+    ('acceleration_share', 0.0), ('acceleration_share', 1.2),
     ('near_speed', -1.0), ('far_distance', 0.05), ('far_speed', 0.01),
     ('lookahead', 2.0), ('enabled', 'yes'), ('fall_rate', 0.0)])
 def test_a_bad_tempo_config_names_its_field(field, value):
