@@ -13,6 +13,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from handover_node.decision.cues import CueConfig
 from handover_node.robot import Q_MAX, Q_MIN
 from handover_node.robot import A_MAX, J_MAX, V_MAX
 
@@ -21,7 +22,7 @@ __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handove
            'reaction_latency', 'divergence_latency', 'travel_towards', 'path_length',
            'jerk_integral', 'cap_shares', 'tcp_speed', 'arrival_speed', 'peak_speed_near',
            'log_dimensionless_jerk', 'MIN_JERK_LDLJ', 'reach_smoothness', 'motion_metrics',
-           'cue_changes', 'summarize']
+           'APPROACH_KEYS', 'approach_phases', 'cue_changes', 'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
@@ -34,6 +35,10 @@ MOVING_SHARE = 0.01
 NEAR_PERSON = 0.30
 #: m: the TCP arrives at the receiving hand when it first comes this close to it.
 ARRIVAL_DISTANCE = 0.10
+#: m: psm_node's contact cue (the release's drive) is full from this TCP–hand distance on.
+CONTACT_DISTANCE = CueConfig().contact_near
+#: the parts of the time from the first offer to the transfer (:func:`approach_phases`)
+APPROACH_KEYS = ('offer_to_arrival_s', 'arrival_to_contact_s', 'contact_to_transfer_s')
 
 
 @dataclass
@@ -400,13 +405,42 @@ def _reach_columns(log: RunLog) -> list:
             if n.split('->')[0] == 'holding' and n.split('->')[1].startswith('offer_')]
 
 
+def approach_phases(log: RunLog, receiving: Optional[str]) -> dict:
+    """Return where the time from the first offer to the transfer goes (s, None: not reached).
+
+    ``offer_to_arrival_s``: from the person's first offer to the TCP's first coming within
+    :data:`ARRIVAL_DISTANCE` of the receiving hand; ``arrival_to_contact_s``: from there to
+    :data:`CONTACT_DISTANCE`, where the contact cue that drives the release is full;
+    ``contact_to_transfer_s``: from there to the transfer.
+    """
+    out = dict.fromkeys(APPROACH_KEYS)
+    first = next((c.t for c in log.cue_changes if c.kind in ('left', 'right', 'both')), None)
+    if receiving not in ('left', 'right') or first is None:
+        return out
+    d = np.linalg.norm(log.ee - log.hands[receiving], axis=1)
+    after = log.t >= first
+    marks = [first]
+    for radius in (ARRIVAL_DISTANCE, CONTACT_DISTANCE):
+        inside = np.flatnonzero(after & (log.t >= marks[-1]) & (d <= radius))
+        if inside.size == 0:
+            break
+        marks.append(float(log.t[inside[0]]))
+    done = handover_time(log.events)
+    if done is not None and len(marks) == 3 and done >= marks[-1]:
+        marks.append(done)
+    for key, a, b in zip(out, marks, marks[1:]):
+        out[key] = float(b - a)
+    return out
+
+
 def motion_metrics(log: RunLog, dt: float, receiving: Optional[str]) -> dict:
     """Return how the arm moved: cap shares, speeds near the person, smoothness of the reaches."""
     reach_cols = _reach_columns(log)
     return {'cap_share': cap_shares(log.q_cmd, dt),
             'arrival_speed_mps': arrival_speed(log, receiving),
             'peak_speed_near_person_mps': peak_speed_near(log),
-            'reaches': reach_smoothness(log, reach_cols)}
+            'reaches': reach_smoothness(log, reach_cols),
+            'approach': approach_phases(log, receiving)}
 
 
 def cue_changes(times: np.ndarray, left: np.ndarray, right: np.ndarray, ready: np.ndarray,

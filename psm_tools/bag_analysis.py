@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import pathlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -24,6 +24,8 @@ from psm_tools.bagio import read_messages
 __all__ = ['BagRun', 'load_run', 'hold_last']
 
 ARM_TOPIC = ifc.ARM_COMMANDS
+#: how handover_controller's ``/diagnostics`` status is named
+CONTROLLER_STATUS = 'handover_controller:'
 
 
 @dataclass
@@ -38,6 +40,8 @@ class BagRun:
     dominant: list
     graph: Optional[dict]
     topics: dict
+    #: the last ``/diagnostics`` values of handover_controller (empty: none recorded)
+    controller: dict = field(default_factory=dict)
 
 
 def hold_last(t_query: np.ndarray, t_src: np.ndarray, values: np.ndarray,
@@ -139,5 +143,12 @@ def load_run(bag_dir: str | pathlib.Path, arm_topic: str = ARM_TOPIC) -> BagRun:
             log.cue_changes = cue_changes(t, np.nan_to_num(c['extension_left']),
                                           np.nan_to_num(c['extension_right']),
                                           np.nan_to_num(c['readiness']))
+    controller = {}
+    for top, _, m in msgs:
+        if top == ifc.DIAGNOSTICS:
+            for status in m.status:
+                if status.name.startswith(CONTROLLER_STATUS):
+                    controller = {kv.key: kv.value for kv in status.values}
     return BagRun(log=log, cue_names=cue_names, cues=cues, q_meas=q_meas, gripper_cmd=gripper,
-                  dominant=list(zip(t_st.tolist(), st)), graph=graph, topics=topics)
+                  dominant=list(zip(t_st.tolist(), st)), graph=graph, topics=topics,
+                  controller=controller)

@@ -24,17 +24,19 @@ import subprocess
 import sys
 from typing import Optional, Sequence
 
-__all__ = ['main', 'build_parser', 'summary_markdown']
+__all__ = ['main', 'build_parser', 'controller_counts', 'summary_markdown']
 
 
 def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
     """Return the run's summary table in markdown."""
+    from psm_tools.analysis import APPROACH_KEYS
     lr = metrics['limit_ratio']
     ht = metrics['handover_time_s']
     rows = [('scenario', metrics['scenario']), ('behaviour', metrics['behaviour']),
             ('outcome (physics)', metrics['outcome']),
             ('expected', metrics.get('expected_outcome') or '–'),
             ('handover time (sim s)', '–' if ht is None else f'{ht:.2f}'),
+            ('first offer → transfer (s)', _speed(metrics.get('handover_duration_s'))),
             ('reversed reaches', str(metrics['reversals']))]
     for r in metrics['reactions']:
         lat = r['latency_s']
@@ -46,8 +48,12 @@ def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
     caps = mo['cap_share']
     rows += [('moving ticks at the acceleration cap', f'{100 * caps["acceleration"]:.1f} %'),
              ('moving ticks at the velocity cap', f'{100 * caps["velocity"]:.1f} %'),
+             ('ticks the limit filter clipped', _count(mo.get('clipped_ticks'))),
+             ('ticks the tempo governor slowed', _count(mo.get('slowed_ticks'))),
              ('TCP speed on reaching 10 cm of the receiving hand (m/s)',
               _speed(mo['arrival_speed_mps'])),
+             ('first offer → TCP at 10 cm → at 6 cm → transfer (s)',
+              ' → '.join(_speed(mo.get('approach', {}).get(k)) for k in APPROACH_KEYS)),
              ('peak TCP speed within 30 cm of a hand (m/s)',
               _speed(mo['peak_speed_near_person_mps']))]
     for reach in mo['reaches']:
@@ -62,6 +68,26 @@ def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
              ('run folder', str(run_dir))]
     lines = ['| quantity | value |', '|---|---|'] + [f'| {a} | {b} |' for a, b in rows]
     return '\n'.join(lines)
+
+
+def controller_counts(values: dict) -> dict:
+    """Return the limit filter's and the tempo governor's tick counts of a recorded run.
+
+    ``values`` are handover_controller's last ``/diagnostics`` values; the keys are those of a
+    lock-step run's metrics (``clipped_ticks``, ``slowed_ticks``), None where the bag has none.
+    """
+    out = {}
+    for key, name in (('clipped_ticks', 'limits.clipped_ticks'),
+                      ('slowed_ticks', 'tempo.slowed_ticks')):
+        try:
+            out[key] = int(values[name])
+        except (KeyError, ValueError):
+            out[key] = None
+    return out
+
+
+def _count(v: Optional[int]) -> str:
+    return '–' if v is None else str(v)
 
 
 def _speed(v: Optional[float]) -> str:
@@ -144,6 +170,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     metrics = summarize(run.log, dt)
     metrics.update(scenario=scenario.name, behaviour=args.behaviour,
                    expected_outcome=scenario.outcome, topics=run.topics)
+    metrics['motion'].update(controller_counts(run.controller))
     plot_activations_phases(run.log, run_dir / 'lambda_phi.png',
                             title=f'{scenario.name} ({args.behaviour}): cues, Λ and Φ',
                             cue_names=run.cue_names, cues=run.cues)

@@ -40,7 +40,8 @@ COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_
            'min_margin_rad']
 MOTION_COLUMNS = ['scenario', 'behaviour', 'handover_duration_s', 'moving_ticks',
                   'at_acceleration_cap', 'at_velocity_cap', 'clipped_ticks', 'slowed_ticks',
-                  'peak_speed_near_person_mps', 'arrival_speed_mps', 'reach_s', 'reach_ldlj',
+                  'peak_speed_near_person_mps', 'arrival_speed_mps', 'offer_to_arrival_s',
+                  'arrival_to_contact_s', 'contact_to_transfer_s', 'reach_s', 'reach_ldlj',
                   'min_jerk_ldlj']
 
 
@@ -140,6 +141,7 @@ def suite_table(metrics: Sequence[dict]) -> str:
 
 
 def _motion_row(m: dict) -> dict:
+    from psm_tools.analysis import APPROACH_KEYS
     mo = m['motion']
     reaches = mo['reaches']
     worst = min(reaches, key=lambda r: r['ldlj']) if reaches else None
@@ -151,6 +153,7 @@ def _motion_row(m: dict) -> dict:
             'clipped_ticks': mo.get('clipped_ticks'), 'slowed_ticks': mo.get('slowed_ticks'),
             'peak_speed_near_person_mps': mo['peak_speed_near_person_mps'],
             'arrival_speed_mps': mo['arrival_speed_mps'],
+            **mo.get('approach', dict.fromkeys(APPROACH_KEYS)),
             'reach_s': None if worst is None else worst['t1'] - worst['t0'],
             'reach_ldlj': None if worst is None else worst['ldlj'],
             'min_jerk_ldlj': None if worst is None else worst['ldlj_min_jerk']}

@@ -180,6 +180,31 @@ def test_cap_shares_count_moving_ticks_at_the_caps():
     assert still == {'moving_ticks': 0, 'acceleration': 0.0, 'velocity': 0.0}
 
 
+def test_the_approach_splits_the_time_from_the_first_offer_to_the_transfer():
+    t = np.arange(0.0, 4.0, 0.004)
+    x = np.stack([0.1 * t, np.zeros_like(t), np.zeros_like(t)], axis=1)   # 0.1 m/s along x
+    hand = np.tile([0.35, 0.0, 0.0], (t.size, 1))
+    log = _log(t, x, hands={'left': hand, 'right': hand + [0.0, 5.0, 0.0]},
+               changes=[an.CueChange(1.0, 'left')])
+    log.events = [(3.5, 'handed_over:left')]
+    phases = an.approach_phases(log, 'left')
+    assert tuple(phases) == an.APPROACH_KEYS
+    # within 10 cm at x = 0.25 (t = 2.5), within 6 cm at x = 0.29 (t = 2.9), transfer at 3.5
+    assert phases['offer_to_arrival_s'] == pytest.approx(1.5, abs=0.005)
+    assert phases['arrival_to_contact_s'] == pytest.approx(0.4, abs=0.005)
+    assert phases['contact_to_transfer_s'] == pytest.approx(0.6, abs=0.005)
+    assert sum(phases.values()) == pytest.approx(
+        an.handover_duration(log.events, log.cue_changes), abs=1e-9)
+    # not reached: the parts after the last mark are None
+    log.events = []
+    assert an.approach_phases(log, 'left')['contact_to_transfer_s'] is None
+    assert an.approach_phases(log, 'right') == {
+        'offer_to_arrival_s': None, 'arrival_to_contact_s': None, 'contact_to_transfer_s': None}
+    assert all(v is None for v in an.approach_phases(log, 'none').values())
+    log.cue_changes = []
+    assert all(v is None for v in an.approach_phases(log, 'left').values())
+
+
 def test_arrival_speed_when_the_tcp_first_comes_near_the_hand():
     t = np.arange(0.0, 2.0, 0.004)
     x = np.stack([0.2 * t, np.zeros_like(t), np.zeros_like(t)], axis=1)   # 0.2 m/s along x

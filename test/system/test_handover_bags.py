@@ -22,6 +22,7 @@ from psm_tools.analysis import count_reversals, limit_ratios, min_position_margi
 from psm_tools.bag_analysis import load_run  # noqa: E402
 from psm_tools.bagio import bag_info  # noqa: E402
 from psm_tools.bringup import Bringup  # noqa: E402
+from psm_tools.demo import controller_counts  # noqa: E402
 from sim_bridge.scenario import load_scenario  # noqa: E402
 
 from conftest import REPO  # noqa: E402
@@ -67,6 +68,15 @@ def test_outcome_matches_the_scenario(replay):
             outcome = 'dropped'
     assert 'grasped' in [n for _, n in run.log.events], run.log.events
     assert outcome == scenario.outcome, (scenario.name, run.log.events)
+
+
+def test_the_recording_holds_the_controllers_tick_counts(replay):
+    """The demo summary's filter and governor counts come from the recorded diagnostics."""
+    _, run, _ = replay
+    counts = controller_counts(run.controller)
+    # config/motion.yaml: the governor is off and the limit filter shapes hundreds of ticks
+    assert counts['slowed_ticks'] == 0, run.controller
+    assert counts['clipped_ticks'] > 100, run.controller
 
 
 def test_commands_within_panda_limits_and_finite(replay):
