@@ -7,7 +7,8 @@ records every topic into an MCAP bag, and writes into one run folder:
 - `lambda_phi.png`: cues, activations Λ and phases Φ over time, with events,
 - `joints.png`: joint commands against the Panda's position limits, and limit ratios,
 - `handover.mp4`: a rendered video of the run (needs EGL or OSMesa),
-- `summary.md` / `summary.json`: outcome, hand, handover time, reaction times, limits,
+- `summary.md` / `summary.json`: outcome, hand, handover time, reaction times, limits, how the
+  arm moved (the filter's and the tempo governor's tick counts, TCP speeds, where the time goes),
 - `logs/`: every process's output.
 
 Usage: `psm-handover-demo [--scenario FILE|NAME] [--behaviour psm|fsm] [--rtf 1.0]

@@ -12,7 +12,8 @@ The whole suite, both behaviours, with a markdown and CSV table and comparison f
 one learned from the synthetic demonstrations; ``--motion-config FILE`` with another motion
 configuration (for example ``config/motion_human_paced.yaml``). A suite also writes
 ``motion.md``: how the arm moved (moving ticks at the limit filter's caps, the ticks it clipped,
-TCP speeds near the person, the smoothness of each reach).
+TCP speeds near the person, where the time from the first offer to the transfer goes, the
+smoothness of each reach).
 
 Runs use the lock-step runner (:mod:`psm_tools.lockstep`): the same PSM, controller and physics
 objects the nodes wrap, stepped deterministically and faster than real time.
