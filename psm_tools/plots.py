@@ -19,9 +19,11 @@ import numpy as np  # noqa: E402
 
 from handover_node.robot import Q_MAX, Q_MIN  # noqa: E402
 from handover_node.robot import A_MAX, J_MAX, V_MAX  # noqa: E402
+from psm_tools import analysis as an  # noqa: E402
 from psm_tools.analysis import derivatives, RunLog  # noqa: E402
 
-__all__ = ['plot_activations_phases', 'plot_joints', 'plot_comparison', 'plot_demonstrations']
+__all__ = ['plot_activations_phases', 'plot_joints', 'plot_comparison', 'plot_approach',
+           'plot_demonstrations']
 
 _LEGEND = dict(loc='upper left', bbox_to_anchor=(1.005, 1.0), fontsize=7, borderaxespad=0.0)
 _EVENT_STYLE = {'grasped': ('tab:gray', 'grasped'), 'dropped': ('tab:red', 'dropped'),
@@ -172,6 +174,59 @@ def plot_comparison(logs: dict, path: str | pathlib.Path, title: str = '') -> pa
         ax.grid(alpha=0.3)
         _mark_events(ax, log)
     return _save(fig, path, title or 'Same scenario, both behaviours')
+
+
+def plot_approach(logs: dict, receiving: str, path: str | pathlib.Path, title: str = '',
+                  bound=None) -> pathlib.Path:
+    """Plot how the TCP comes to the receiving hand: speed against distance, and over time.
+
+    `logs` maps a label (e.g. a motion profile) to its RunLog; each is drawn from the person's
+    first offer to the transfer. `bound`, a callable of the distance (m) returning a speed
+    (m/s), draws a TCP speed bound (the tempo governor's). The time panel marks the three parts
+    of :func:`~psm_tools.analysis.approach_phases`: 10 cm, the contact distance, the transfer.
+    """
+    fig, (ax_d, ax_t) = plt.subplots(1, 2, figsize=(12, 4.2))
+    colors = ['tab:blue', 'tab:orange', 'tab:green', 'tab:red']
+    reach = 0.0
+    for k, (label, log) in enumerate(logs.items()):
+        color = colors[k % 4]
+        first = next((c.t for c in log.cue_changes if c.kind in ('left', 'right', 'both')),
+                     log.t[0])
+        done = an.handover_time(log.events)
+        end = log.t[-1] if done is None else done
+        keep = (log.t >= first) & (log.t <= end)
+        d = np.linalg.norm(log.ee - log.hands[receiving], axis=1)[keep]
+        v = an.tcp_speed(log.t, log.ee)[keep]
+        t = log.t[keep] - first
+        reach = max(reach, float(d.max()) if d.size else 0.0)
+        ax_d.plot(d, v, color=color, lw=1.5, label=label)
+        ax_t.plot(t, v, color=color, lw=1.5, label=label)
+        parts = an.approach_phases(log, receiving)
+        at = 0.0
+        for key, style in zip(an.APPROACH_KEYS, (':', '-.', '--')):
+            if parts[key] is None:
+                break
+            at += parts[key]
+            ax_t.axvline(at, color=color, ls=style, lw=1.0, alpha=0.8)
+    if bound is not None:
+        grid = np.linspace(0.0, max(reach, an.ARRIVAL_DISTANCE), 200)
+        ax_d.plot(grid, [bound(x) for x in grid], color='k', lw=1.0, ls='--',
+                  label='TCP speed bound')
+    ax_d.axvline(an.ARRIVAL_DISTANCE, color='tab:gray', lw=0.8, ls=':')
+    ax_d.axvline(an.CONTACT_DISTANCE, color='tab:gray', lw=0.8, ls='-.')
+    ax_d.axhline(0.10, color='tab:red', lw=0.8, ls=':', label='0.10 m/s')
+    ax_d.set_xlabel('TCP distance to the receiving hand (m)')
+    ax_d.set_ylabel('TCP speed (m/s)')
+    ax_d.set_title('against the distance (10 cm ···, contact −·−)', fontsize=10)
+    ax_d.invert_xaxis()
+    ax_d.legend(fontsize=7)
+    ax_d.grid(alpha=0.3)
+    ax_t.set_xlabel('time since the first offer (s)')
+    ax_t.set_ylabel('TCP speed (m/s)')
+    ax_t.set_title('over time (10 cm ···, contact −·−, transfer −−)', fontsize=10)
+    ax_t.legend(fontsize=7)
+    ax_t.grid(alpha=0.3)
+    return _save(fig, path, title or 'How the TCP comes to the receiving hand')
 
 
 def plot_demonstrations(phases: np.ndarray, demos: Sequence[np.ndarray], mean: np.ndarray,

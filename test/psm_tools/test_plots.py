@@ -27,7 +27,9 @@ def test_every_figure_is_written(tmp_path):
     names = ['readiness', 'extension_left']
     outs = [plots.plot_activations_phases(log, tmp_path / 'lp.png', cue_names=names, cues=cues),
             plots.plot_joints(log, 0.004, tmp_path / 'joints.png'),
-            plots.plot_comparison({'psm': log, 'fsm': log}, tmp_path / 'cmp.png')]
+            plots.plot_comparison({'psm': log, 'fsm': log}, tmp_path / 'cmp.png'),
+            plots.plot_approach({'a': log, 'b': log}, 'left', tmp_path / 'approach.png',
+                                bound=lambda d: 0.09 + 2.84 * max(d - 0.1, 0.0))]
     for out in outs:
         assert out.is_file() and out.stat().st_size > 20_000, out
         assert out.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
