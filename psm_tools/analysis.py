@@ -22,7 +22,7 @@ __all__ = ['CueChange', 'RunLog', 'derivatives', 'outcome_from_events', 'handove
            'reaction_latency', 'divergence_latency', 'travel_towards', 'path_length',
            'jerk_integral', 'cap_shares', 'tcp_speed', 'arrival_speed', 'peak_speed_near',
            'log_dimensionless_jerk', 'MIN_JERK_LDLJ', 'reach_smoothness', 'motion_metrics',
-           'APPROACH_KEYS', 'approach_phases', 'cue_changes', 'summarize']
+           'APPROACH_KEYS', 'approach_phases', 'first_offer_time', 'cue_changes', 'summarize']
 
 #: Speed (m/s) along the new direction above which the end effector counts as moving that way.
 REACTION_SPEED = 0.05
@@ -122,6 +122,11 @@ def handover_time(events: Sequence[tuple]) -> Optional[float]:
     return None
 
 
+def first_offer_time(changes: Sequence[CueChange]) -> Optional[float]:
+    """Return the time (s) of the person's first offer (first hand cue), or None."""
+    return next((c.t for c in changes if c.kind in ('left', 'right', 'both')), None)
+
+
 def handover_duration(events: Sequence[tuple], changes: Sequence[CueChange]) -> Optional[float]:
     """Return the time (s) from the person's first offer (first hand cue) to the transfer.
 
@@ -129,7 +134,7 @@ def handover_duration(events: Sequence[tuple], changes: Sequence[CueChange]) -> 
     same for every behaviour and is left out. None without a transfer or an offer before it.
     """
     done = handover_time(events)
-    first = next((c.t for c in changes if c.kind in ('left', 'right', 'both')), None)
+    first = first_offer_time(changes)
     if done is None or first is None or first > done:
         return None
     return float(done - first)
@@ -414,7 +419,7 @@ def approach_phases(log: RunLog, receiving: Optional[str]) -> dict:
     ``contact_to_transfer_s``: from there to the transfer.
     """
     out = dict.fromkeys(APPROACH_KEYS)
-    first = next((c.t for c in log.cue_changes if c.kind in ('left', 'right', 'both')), None)
+    first = first_offer_time(log.cue_changes)
     if receiving not in ('left', 'right') or first is None:
         return out
     d = np.linalg.norm(log.ee - log.hands[receiving], axis=1)

@@ -126,10 +126,14 @@ def load_run(bag_dir: str | pathlib.Path, arm_topic: str = ARM_TOPIC) -> BagRun:
     t_ev, ev = _series(msgs, ifc.EVENTS, lambda m: m.data)
     events = [(float(a), b) for a, b in zip(t_ev, ev)]
     t_st, st = _series(msgs, ifc.STATE, lambda m: m.data)
-    graph = None
+    graph, controller = None, {}
     for top, _, m in msgs:
         if top == ifc.GRAPH:
             graph = json.loads(m.data)
+        elif top == ifc.DIAGNOSTICS:
+            for status in m.status:
+                if status.name.startswith(CONTROLLER_STATUS):
+                    controller = {kv.key: kv.value for kv in status.values}
     log = RunLog(t=t, q_cmd=q_cmd, ee=ee, hands=hands,
                  edge_names=[names[i] for i in edges],
                  edge_act=hold_last(t, t_named, eff[:, edges], 0.0),
@@ -143,12 +147,6 @@ def load_run(bag_dir: str | pathlib.Path, arm_topic: str = ARM_TOPIC) -> BagRun:
             log.cue_changes = cue_changes(t, np.nan_to_num(c['extension_left']),
                                           np.nan_to_num(c['extension_right']),
                                           np.nan_to_num(c['readiness']))
-    controller = {}
-    for top, _, m in msgs:
-        if top == ifc.DIAGNOSTICS:
-            for status in m.status:
-                if status.name.startswith(CONTROLLER_STATUS):
-                    controller = {kv.key: kv.value for kv in status.values}
     return BagRun(log=log, cue_names=cue_names, cues=cues, q_meas=q_meas, gripper_cmd=gripper,
                   dominant=list(zip(t_st.tolist(), st)), graph=graph, topics=topics,
                   controller=controller)

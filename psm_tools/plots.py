@@ -190,8 +190,8 @@ def plot_approach(logs: dict, receiving: str, path: str | pathlib.Path, title: s
     reach = 0.0
     for k, (label, log) in enumerate(logs.items()):
         color = colors[k % 4]
-        first = next((c.t for c in log.cue_changes if c.kind in ('left', 'right', 'both')),
-                     log.t[0])
+        first = an.first_offer_time(log.cue_changes)
+        first = log.t[0] if first is None else first
         done = an.handover_time(log.events)
         end = log.t[-1] if done is None else done
         keep = (log.t >= first) & (log.t <= end)

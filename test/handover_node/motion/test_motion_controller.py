@@ -479,20 +479,32 @@ def test_a_lead_ends_for_a_hand_further_than_lead_radius_or_after_lead_patience(
     assert np.max(np.abs(goals[8.5] - default_q)) > 0.01      # lead_patience 0: never leads
 
 
-def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, library):
-    """The first solves move the offer's handover point from the default at most max_speed."""
+def _offer_points(config, library, tempo=None):
+    """Run a left offer to a hand 0.2 m from the default; return hand, points and their steps.
+
+    The points are the offer's handover point per tick, the steps the distances between them
+    from the default point on. ``tempo`` (if given) is set as the governor's before every tick.
+    """
     c = make(config, library)
     start = _default_point(c)
     hand = start + np.array([0.0, 0.2, -0.05])
-    hc = config.hand
     points = []
     for t, lam, phi, dphi in list(handover_sweep(side='left'))[:1400]:
         c.set_cues(OFFER_CUES)
         c.set_hand_positions(left=hand, right=None)
+        if tempo is not None:
+            c.tempo.tempo = tempo
         c.tick(lam, phi, dphi)
-        points.append(c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, hc.tcp_offset])
+        points.append(c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, config.hand.tcp_offset])
     points = np.array(points)
     steps = np.linalg.norm(np.diff(np.vstack([start, points]), axis=0), axis=1)
+    return hand, points, steps
+
+
+def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, library):
+    """The first solves move the offer's handover point from the default at most max_speed."""
+    hc = config.hand
+    hand, points, steps = _offer_points(config, library)
     # IK converges to 1 mm; every solve moves the point by at most one interval at max_speed
     assert steps.max() <= hc.max_speed * max(hc.min_interval, DT) + 2e-3, steps.max()
     assert np.linalg.norm(points[-1] - hand) < 0.01
@@ -500,19 +512,8 @@ def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, l
 
 def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, library):
     """A slowed phase slows the goal too: it moves at most tempo × max_speed (a time scaling)."""
-    c = make(config, library)
-    start = _default_point(c)
-    hand = start + np.array([0.0, 0.2, -0.05])
     hc = config.hand
-    points = []
-    for t, lam, phi, dphi in list(handover_sweep(side='left'))[:1400]:
-        c.set_cues(OFFER_CUES)
-        c.set_hand_positions(left=hand, right=None)
-        c.tempo.tempo = 0.25
-        c.tick(lam, phi, dphi)
-        points.append(c.kin.fk(c.offer_joints['left'])[0] - [0.0, 0.0, hc.tcp_offset])
-    points = np.array(points)
-    steps = np.linalg.norm(np.diff(np.vstack([start, points]), axis=0), axis=1)
+    hand, points, steps = _offer_points(config, library, tempo=0.25)
     full = hc.max_speed * max(hc.min_interval, DT)
     assert 0.2 * full < steps.max() <= 0.25 * full + 1e-3, (steps.max(), full)
     assert np.linalg.norm(points[-1] - hand) < 0.05
@@ -640,19 +641,24 @@ def test_only_a_refused_opening_is_blocked_and_each_block_counts_once(config, li
     assert sum(refused for _, _, refused, _ in rows) > 10
 
 
+def _reach_tempos(config, library):
+    """Return the tempo of every tick of the first 4 s of a left handover sweep."""
+    c = make(config, library)
+    tempos = []
+    for t, lam, phi, dphi in handover_sweep(side='left'):
+        if t > 4.0:
+            break
+        tempos.append(c.tick(lam, phi, dphi).tempo)
+    return tempos
+
+
 def test_the_tempo_governor_slows_a_fast_reach_only_when_it_is_on(config, library):
     """With the human-paced tempo settings a fast reach asks for a tempo below 1; off, never."""
     from conftest import REPO
     paced = MotionConfig.from_yaml(REPO / 'config' / 'motion_human_paced.yaml')
-    tempos = {}
-    for on in (False, True):
-        cfg = dataclasses.replace(config, tempo=paced.tempo) if on else config
-        c = make(cfg, library)
-        tempos[on] = []
-        for t, lam, phi, dphi in handover_sweep(side='left'):
-            if t > 4.0:
-                break
-            tempos[on].append(c.tick(lam, phi, dphi).tempo)
+    tempos = {on: _reach_tempos(dataclasses.replace(config, tempo=paced.tempo) if on else config,
+                                library)
+              for on in (False, True)}
     assert all(k == 1.0 for k in tempos[False])
     assert min(tempos[True]) < 0.9
 
@@ -662,15 +668,9 @@ def test_the_governor_bounds_the_acceleration_of_the_mixed_path(config, library)
     from handover_node.motion.config import TempoConfig
     free = dict(enabled=True, velocity_share=1.0, far_speed=100.0, near_speed=100.0,
                 lookahead=0.0)
-    tempos = {}
-    for share in (0.01, 1.0):
-        cfg = dataclasses.replace(config, tempo=TempoConfig(acceleration_share=share, **free))
-        c = make(cfg, library)
-        tempos[share] = []
-        for t, lam, phi, dphi in handover_sweep(side='left'):
-            if t > 4.0:
-                break
-            tempos[share].append(c.tick(lam, phi, dphi).tempo)
+    tempos = {share: _reach_tempos(dataclasses.replace(
+        config, tempo=TempoConfig(acceleration_share=share, **free)), library)
+        for share in (0.01, 1.0)}
     assert min(tempos[0.01]) < 0.5
     assert min(tempos[1.0]) > min(tempos[0.01]) + 0.3
 
