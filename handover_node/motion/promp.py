@@ -195,8 +195,13 @@ class ProMP:
         The term of the phase's own acceleration (``dΨ/dz · z̈ · μ_w``) is left out: this is
         what the path's curvature asks of the arm at the rate ż.
         """
-        return self._mean_mat @ basis_second_derivative(_clip01(z), self.n_basis,
-                                                        self.width) * (zdot * zdot)
+        diff = _clip01(z) - self._c_basis
+        b = np.exp(diff * diff * (-0.5 / self.width))
+        db = diff * b * (-1.0 / self.width)
+        ddb = (diff * diff / self.width - 1.0) * b / self.width
+        s, ds, dds = b.sum(), db.sum(), ddb.sum()
+        ddpsi = (ddb - (2.0 * db * ds + b * dds) / s + 2.0 * b * ds * ds / (s * s)) / s
+        return self._mean_mat @ ddpsi * (zdot * zdot)
 
     def state_distribution(self, z: float, zdot: float) -> tuple[np.ndarray, np.ndarray]:
         """Mean (2 n_dof,) and covariance (2 n_dof, 2 n_dof) of ``(q, q̇)`` at (z, ż)."""

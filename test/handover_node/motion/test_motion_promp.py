@@ -86,6 +86,11 @@ def test_path_acceleration_is_the_second_phase_derivative_times_the_rate_squared
     for z in (0.1, 0.35, 0.5, 0.9):
         fd = (p.mean(z + h) - 2 * p.mean(z) + p.mean(z - h)) / h ** 2
         assert np.allclose(p.acceleration(z, 0.7), 0.49 * fd, rtol=1e-4, atol=1e-3)
+    # the scalar path of the controller's tick is the vectorised basis_second_derivative
+    for z in (0.0, 0.3, 1.0):
+        ddpsi = basis_second_derivative(z, p.n_basis, p.width)
+        ref = p.mean_w.reshape(p.n_dof, p.n_basis) @ ddpsi
+        assert np.allclose(p.acceleration(z, 1.0), ref, rtol=1e-10, atol=1e-10)
     assert np.allclose(p.acceleration(0.5, 0.0), 0.0)
     # the sign of the phase velocity does not change the path's curvature
     assert np.allclose(p.acceleration(0.5, -0.7), p.acceleration(0.5, 0.7))
