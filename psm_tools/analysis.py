@@ -322,19 +322,22 @@ def tcp_speed(t: np.ndarray, ee: np.ndarray, smooth: float = 0.02) -> np.ndarray
                                     smooth), axis=1)
 
 
-def arrival_speed(log: RunLog, side: Optional[str],
-                  distance: float = ARRIVAL_DISTANCE) -> Optional[float]:
+def arrival_speed(log: RunLog, side: Optional[str], distance: float = ARRIVAL_DISTANCE,
+                  relative: bool = False) -> Optional[float]:
     """Return the TCP speed when it first comes within `distance` of the `side` hand.
 
-    None without a receiving hand or if the TCP never comes that close.
+    ``relative``: the TCP's speed relative to that hand, the speed that speed and separation
+    monitoring bounds (the same as the TCP's own for a hand at rest; for a hand that moves
+    it leaves out the part of the TCP's motion that follows the hand). None without a
+    receiving hand or if the TCP never comes that close.
     """
     if side not in ('left', 'right'):
         return None
-    d = np.linalg.norm(log.ee - log.hands[side], axis=1)
-    inside = np.flatnonzero(d <= distance)
+    offset = log.ee - log.hands[side]
+    inside = np.flatnonzero(np.linalg.norm(offset, axis=1) <= distance)
     if inside.size == 0:
         return None
-    return float(tcp_speed(log.t, log.ee)[inside[0]])
+    return float(tcp_speed(log.t, offset if relative else log.ee)[inside[0]])
 
 
 def peak_speed_near(log: RunLog, radius: float = NEAR_PERSON) -> Optional[float]:
@@ -443,6 +446,7 @@ def motion_metrics(log: RunLog, dt: float, receiving: Optional[str]) -> dict:
     reach_cols = _reach_columns(log)
     return {'cap_share': cap_shares(log.q_cmd, dt),
             'arrival_speed_mps': arrival_speed(log, receiving),
+            'arrival_relative_speed_mps': arrival_speed(log, receiving, relative=True),
             'peak_speed_near_person_mps': peak_speed_near(log),
             'reaches': reach_smoothness(log, reach_cols),
             'approach': approach_phases(log, receiving)}

@@ -53,6 +53,8 @@ def summary_markdown(metrics: dict, run_dir: pathlib.Path) -> str:
              ('ticks the tempo governor slowed', _count(mo.get('slowed_ticks'))),
              ('TCP speed on reaching 10 cm of the receiving hand (m/s)',
               _speed(mo['arrival_speed_mps'])),
+             ('the same, relative to the hand (m/s)',
+              _speed(mo.get('arrival_relative_speed_mps'))),
              ('first offer → TCP at 10 cm → at 6 cm → transfer (s)',
               ' → '.join(_speed(mo.get('approach', {}).get(k)) for k in APPROACH_KEYS)),
              ('peak TCP speed within 30 cm of a hand (m/s)',

@@ -41,9 +41,9 @@ COLUMNS = ['scenario', 'behaviour', 'expected', 'outcome', 'ok', 'handover_time_
            'min_margin_rad']
 MOTION_COLUMNS = ['scenario', 'behaviour', 'handover_duration_s', 'moving_ticks',
                   'at_acceleration_cap', 'at_velocity_cap', 'clipped_ticks', 'slowed_ticks',
-                  'peak_speed_near_person_mps', 'arrival_speed_mps', 'offer_to_arrival_s',
-                  'arrival_to_contact_s', 'contact_to_transfer_s', 'reach_s', 'reach_ldlj',
-                  'min_jerk_ldlj']
+                  'peak_speed_near_person_mps', 'arrival_speed_mps', 'arrival_relative_speed_mps',
+                  'offer_to_arrival_s', 'arrival_to_contact_s', 'contact_to_transfer_s',
+                  'reach_s', 'reach_ldlj', 'min_jerk_ldlj']
 
 
 def _progress(name: str):
@@ -154,6 +154,7 @@ def _motion_row(m: dict) -> dict:
             'clipped_ticks': mo.get('clipped_ticks'), 'slowed_ticks': mo.get('slowed_ticks'),
             'peak_speed_near_person_mps': mo['peak_speed_near_person_mps'],
             'arrival_speed_mps': mo['arrival_speed_mps'],
+            'arrival_relative_speed_mps': mo.get('arrival_relative_speed_mps'),
             **mo.get('approach', dict.fromkeys(APPROACH_KEYS)),
             'reach_s': None if worst is None else worst['t1'] - worst['t0'],
             'reach_ldlj': None if worst is None else worst['ldlj'],

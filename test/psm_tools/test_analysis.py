@@ -214,3 +214,15 @@ def test_arrival_speed_when_the_tcp_first_comes_near_the_hand():
     assert an.arrival_speed(log, 'right') is None
     assert an.arrival_speed(log, 'none') is None
     assert an.peak_speed_near(log) == pytest.approx(0.2, rel=1e-6)
+
+
+def test_arrival_speed_relative_to_a_moving_hand():
+    """A TCP that follows a hand sideways arrives as fast as it closes in on it, not faster."""
+    t = np.arange(0.0, 2.0, 0.004)
+    zero = np.zeros_like(t)
+    x = np.stack([0.2 * t, 0.06 * t, zero], axis=1)    # closes at 0.2 m/s, follows at 0.06
+    hand = np.stack([np.full_like(t, 0.35), 0.06 * t, zero], axis=1)
+    log = _log(t, x, hands={'left': hand, 'right': hand + [0.0, 5.0, 0.0]})
+    assert an.arrival_speed(log, 'left') == pytest.approx(np.hypot(0.2, 0.06), rel=1e-6)
+    assert an.arrival_speed(log, 'left', relative=True) == pytest.approx(0.2, rel=1e-6)
+    assert an.arrival_speed(log, 'right', relative=True) is None
