@@ -87,12 +87,6 @@ RELEASE_REQUEST_MIN = 1e-3
 GRIPPER_CATCH_UP = 0.1
 
 
-def _at_most(v: np.ndarray, size: float) -> np.ndarray:
-    """Return ``v`` shortened to at most ``size`` long."""
-    n = float(np.linalg.norm(v))
-    return v * (size / n) if n > size else v
-
-
 class HandoverController:
     """Mix the graph's motion components by Λ and filter them into Panda joint commands.
 
@@ -334,16 +328,18 @@ class HandoverController:
                 continue
             goal = hand.position
             start = hand.default_point if hand.solved_at is None else hand.solved_at
-            offset = np.array([0.0, 0.0, hc.tcp_offset])
             if hc.max_speed > 0.0:
                 # the goal moves towards the hand at most max_speed (see HandConfig), from the
-                # default offer pose on the first solve (time since the last solve, at most one
-                # solve interval: a goal that rested or was held for a while must not jump when
-                # the hand starts to move)
-                step = hc.max_speed * min(self._time - hand.last_time,
-                                          max(hc.min_interval, self.dt))
-                goal = start + self._goal_step(goal - start, start + offset, step)
-            target = goal + offset
+                # default offer pose on the first solve
+                delta = goal - start
+                dist = float(np.linalg.norm(delta))
+                # (time since the last solve, at most one solve interval: a goal that rested or
+                # was held for a while must not jump when the hand starts to move)
+                step = hc.max_speed * self.tempo.tempo * min(self._time - hand.last_time,
+                                                             max(hc.min_interval, self.dt))
+                if dist > step:
+                    goal = start + delta * (step / dist)
+            target = goal + np.array([0.0, 0.0, hc.tcp_offset])
             # Continue an unsettled solve from where it stopped; otherwise seed from the default
             # offer pose: chaining seeds through far (unreachable) hand positions drifted into
             # another IK branch, a joint-space detour of ~1 rad through the reach.
@@ -355,27 +351,6 @@ class HandoverController:
             hand.settled = res.status is not IKStatus.FAILED
             hand.status = res.status.value
             self._apply_hand(hand, res.q)
-
-    def _goal_step(self, delta: np.ndarray, target: np.ndarray, step: float) -> np.ndarray:
-        """Return how far an offer goal moves this solve towards its hand, ``delta`` away.
-
-        At most ``step`` in all (the goal's speed bound). Below full tempo, the part of it that
-        does not come straight towards the TCP (``target`` is where the TCP goes for the goal's
-        present place) at most ``step`` times the tempo: a goal moving away from the TCP or
-        across its path adds its speed to the reference, which a slowed phase must slow too;
-        one coming towards the TCP (the person bringing the hand to the robot) shortens the
-        reach, and slowing it would leave the goal behind the hand.
-        """
-        kappa = self.tempo.tempo
-        if kappa < 1.0:
-            tcp = self.kin.fk(self.filter.p)[0]
-            along = target - tcp  # from the TCP to the goal's TCP target
-            reach = float(np.linalg.norm(along))
-            towards = np.zeros(3)
-            if reach > 1e-9 and float(delta @ along) < 0.0:
-                towards = along * (float(delta @ along) / (reach * reach))
-            delta = towards + _at_most(delta - towards, step * kappa)
-        return _at_most(delta, step)
 
     def _apply_hand(self, hand: _Hand, q: np.ndarray) -> None:
         """Move the offer goal now; queue the re-conditioning of the ProMPs into/out of it.

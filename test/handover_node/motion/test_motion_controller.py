@@ -479,21 +479,15 @@ def test_a_lead_ends_for_a_hand_further_than_lead_radius_or_after_lead_patience(
     assert np.max(np.abs(goals[8.5] - default_q)) > 0.01      # lead_patience 0: never leads
 
 
-def _offer_points(config, library, tempo=None, towards_tcp=0.0):
-    """Run a left offer to a hand away from the default; return hand, points and their steps.
+def _offer_points(config, library, tempo=None):
+    """Run a left offer to a hand 0.2 m from the default; return hand, points and their steps.
 
-    The hand is 0.2 m beside the default handover point, or on the line from the TCP through
-    it, ``towards_tcp`` × 0.2 m nearer the TCP (negative: beyond the point). The points are the offer's handover
-    point per tick, the steps the distances between them from the default point on. ``tempo``
-    (if given) is set as the governor's before every tick.
+    The points are the offer's handover point per tick, the steps the distances between them
+    from the default point on. ``tempo`` (if given) is set as the governor's before every tick.
     """
     c = make(config, library)
     start = _default_point(c)
-    if towards_tcp:
-        along = start + [0.0, 0.0, config.hand.tcp_offset] - c.kin.fk(c.filter.p)[0]
-        hand = start - towards_tcp * 0.2 * along / np.linalg.norm(along)
-    else:
-        hand = start + np.array([0.0, 0.2, -0.05])
+    hand = start + np.array([0.0, 0.2, -0.05])
     points = []
     for t, lam, phi, dphi in list(handover_sweep(side='left'))[:1400]:
         c.set_cues(OFFER_CUES)
@@ -517,21 +511,12 @@ def test_the_first_offer_goal_comes_from_the_default_pose_at_max_speed(config, l
 
 
 def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, library):
-    """A slowed phase slows a goal moving away from the TCP: at most tempo × max_speed."""
+    """A slowed phase slows the goal too: it moves at most tempo × max_speed (a time scaling)."""
     hc = config.hand
-    hand, points, steps = _offer_points(config, library, tempo=0.25, towards_tcp=-0.5)
+    hand, points, steps = _offer_points(config, library, tempo=0.25)
     full = hc.max_speed * max(hc.min_interval, DT)
     assert 0.2 * full < steps.max() <= 0.25 * full + 1e-3, (steps.max(), full)
     assert np.linalg.norm(points[-1] - hand) < 0.05
-
-
-def test_a_goal_coming_towards_the_tcp_is_not_slowed_by_the_tempo(config, library):
-    """A hand brought towards the arm shortens the reach: its goal follows at max_speed."""
-    hc = config.hand
-    full = hc.max_speed * max(hc.min_interval, DT)
-    hand, points, steps = _offer_points(config, library, tempo=0.25, towards_tcp=1.0)
-    assert 0.9 * full < steps.max() <= full + 2e-3, (steps.max(), full)
-    assert np.linalg.norm(points[-1] - hand) < 0.01
 
 
 def test_a_release_from_the_default_offer_starts_where_the_arm_waits(config, library):
