@@ -66,6 +66,11 @@ motion:
     lead_progress: 0.5
     lead_radius: 0.2     # m
     lead_patience: 3.0   # s
+    # A hand still being brought out: while it comes towards the TCP faster than wait_speed the
+    # goal does not move away from the TCP towards it; the goal moves at most catch_up faster
+    # than its hand (0: off; config/motion_human_paced.yaml turns both on).
+    wait_speed: 0.0      # m/s
+    catch_up: 0.0        # m/s
   gripper:
     open: 0.04           # m per finger
     closed: 0.0

@@ -117,6 +117,8 @@ TARGETS: Tuple[Target, ...] = (
                     'the_tempo_governor_slows_a_fast_reach_only_when_it_is_on',
                     'the_governor_bounds_the_acceleration_of_the_mixed_path',
                     'the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo',
+                    'a_goal_waits_for_a_hand_brought_towards_the_tcp',
+                    'a_goal_behind_a_moving_hand_catches_up_at_catch_up_faster',
                     'an_unknown_finger_opening_holds_no_object',
                     'a_gripper_held_where_its_goal_is_is_not_blocked',
                     'a_hand_beyond_the_release_radius_is_refused',

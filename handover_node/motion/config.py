@@ -196,6 +196,14 @@ class HandConfig:
     governor on the speed is ``max_speed`` times the tempo: the goal's motion is part of the
     reference a slowed phase slows.
 
+    A hand the person is still bringing out is a moving target. ``wait_speed`` (m/s): while the
+    perceived hand comes towards the TCP faster than this, its goal does not move away from the
+    TCP towards it (it would pass the goal and stop nearer the arm, and the goal would have to
+    come back); it moves sideways as usual. ``catch_up`` (m/s): while the hand moves, its goal
+    moves at most this much faster than the hand (the hand's speed from the changes of its
+    perceived position; times the tempo with the governor), so that a goal behind a hand moving
+    sideways near the TCP closes in slowly instead of at ``max_speed``. 0 turns either off.
+
     Who picks the handover location: when the person offers a hand, the arm may already be on
     its way to that offer (a robot that leads). If it has gone at least ``lead_progress`` of the
     way (the offer state's activation plus activation × phase of the reaches into it), its
@@ -216,6 +224,8 @@ class HandConfig:
     lead_progress: float = 0.5
     lead_radius: float = 0.2
     lead_patience: float = 3.0
+    wait_speed: float = 0.0
+    catch_up: float = 0.0
 
     def __post_init__(self) -> None:
         """Validate."""
@@ -224,8 +234,10 @@ class HandConfig:
         if not (self.min_move >= 0 and self.min_interval >= 0):
             raise ConfigError('hand.min_move and hand.min_interval must be >= 0')
         _positive('hand.via_std', self.via_std)
-        if not (0.0 <= self.max_speed <= 10.0):
-            raise ConfigError(f'hand.max_speed must be in [0, 10] m/s, got {self.max_speed}')
+        for f in ('max_speed', 'wait_speed', 'catch_up'):
+            if not (isinstance(getattr(self, f), (int, float))
+                    and 0.0 <= getattr(self, f) <= 10.0):
+                raise ConfigError(f'hand.{f} must be in [0, 10] m/s, got {getattr(self, f)!r}')
         for f in ('follow_min_extension', 'follow_readiness_drop', 'lead_progress'):
             if not (0.0 <= getattr(self, f) <= 1.0):
                 raise ConfigError(f'hand.{f} must be in [0, 1], got {getattr(self, f)}')

@@ -78,6 +78,8 @@ class _Hand:
     default_point: np.ndarray | None = None  # the hand position the default offer pose is for
     came_out: bool = False                  # offered since the last tick (the lead is decided)
     lead_until: float = -np.inf             # controller time (s) the offer leads until
+    velocity: np.ndarray | None = None      # perceived hand velocity (m/s), None: not known
+    seen_at: float = -np.inf                # controller time (s) the position last changed
 
 
 #: m: an opening the interlock holds back counts as a refused release from this size on, and
@@ -85,6 +87,9 @@ class _Hand:
 RELEASE_REQUEST_MIN = 1e-3
 #: The longest time (s) one tick's gripper step may make up for (missed ticks, not a stall).
 GRIPPER_CATCH_UP = 0.1
+#: s: a hand velocity is estimated from position changes at most this far apart, and holds
+#: for at most this long after the last change (a hand perceived at 30 Hz changes every 33 ms)
+HAND_VELOCITY_SPAN = 0.1
 
 
 class HandoverController:
@@ -191,7 +196,29 @@ class HandoverController:
             p = np.asarray(pos, dtype=float).reshape(-1)
             if p.shape != (3,) or not np.all(np.isfinite(p)):
                 raise ValueError(f'{side} hand position must be a finite (3,) vector, got {pos}')
-            self._hands[side].position = p.copy()
+            self._track_hand(self._hands[side], p)
+
+    def _track_hand(self, hand: _Hand, p: np.ndarray) -> None:
+        """Take a perceived position; estimate the hand's velocity from its changes.
+
+        The mean of the last two finite differences between changes at most
+        HAND_VELOCITY_SPAN apart (a position given again each tick is not a change).
+        """
+        if hand.position is None or np.any(p != hand.position):
+            span = self._time - hand.seen_at
+            if hand.position is not None and 0.0 < span <= HAND_VELOCITY_SPAN:
+                v = (p - hand.position) / span
+                hand.velocity = v if hand.velocity is None else 0.5 * (v + hand.velocity)
+            else:
+                hand.velocity = None
+            hand.seen_at = self._time
+        hand.position = p.copy()
+
+    def _hand_velocity(self, hand: _Hand) -> np.ndarray | None:
+        """Return the hand's velocity (m/s) if known and recent, else None (at rest or lost)."""
+        if hand.velocity is None or self._time - hand.seen_at > HAND_VELOCITY_SPAN:
+            return None
+        return hand.velocity
 
     def set_cues(self, cues: Mapping[str, float]) -> None:
         """Take psm_node's cues: which hands the person offers (``hand.follow_min_*``).
@@ -328,18 +355,25 @@ class HandoverController:
                 continue
             goal = hand.position
             start = hand.default_point if hand.solved_at is None else hand.solved_at
+            offset = np.array([0.0, 0.0, hc.tcp_offset])
+            velocity = self._hand_velocity(hand)
             if hc.max_speed > 0.0:
                 # the goal moves towards the hand at most max_speed (see HandConfig), from the
                 # default offer pose on the first solve
                 delta = goal - start
                 dist = float(np.linalg.norm(delta))
+                speed = hc.max_speed
+                if hc.catch_up > 0.0 and velocity is not None:
+                    speed = min(speed, float(np.linalg.norm(velocity)) + hc.catch_up)
                 # (time since the last solve, at most one solve interval: a goal that rested or
                 # was held for a while must not jump when the hand starts to move)
-                step = hc.max_speed * self.tempo.tempo * min(self._time - hand.last_time,
-                                                             max(hc.min_interval, self.dt))
+                step = speed * self.tempo.tempo * min(self._time - hand.last_time,
+                                                      max(hc.min_interval, self.dt))
                 if dist > step:
                     goal = start + delta * (step / dist)
-            target = goal + np.array([0.0, 0.0, hc.tcp_offset])
+            if hc.wait_speed > 0.0 and velocity is not None:
+                goal = self._wait_for(hand, velocity, start, goal, offset)
+            target = goal + offset
             # Continue an unsettled solve from where it stopped; otherwise seed from the default
             # offer pose: chaining seeds through far (unreachable) hand positions drifted into
             # another IK branch, a joint-space detour of ~1 rad through the reach.
@@ -351,6 +385,24 @@ class HandoverController:
             hand.settled = res.status is not IKStatus.FAILED
             hand.status = res.status.value
             self._apply_hand(hand, res.q)
+
+    def _wait_for(self, hand: _Hand, velocity: np.ndarray, start: np.ndarray, goal: np.ndarray,
+                  offset: np.ndarray) -> np.ndarray:
+        """Return ``goal`` without its move away from the TCP while the hand comes to the TCP.
+
+        A hand coming towards the TCP faster than ``hand.wait_speed`` will stop nearer the arm
+        than it is now: a goal moved out to meet it would have to come back (see HandConfig).
+        """
+        tcp = self.kin.fk(self.filter.p)[0]
+        to_tcp = tcp - (hand.position + offset)
+        gap = float(np.linalg.norm(to_tcp))
+        if gap < 1e-9 or float(velocity @ to_tcp) / gap <= self.config.hand.wait_speed:
+            return goal
+        away = start + offset - tcp  # from the TCP to where it goes now
+        reach = float(np.linalg.norm(away))
+        move = goal - start
+        out = float(move @ away) / reach if reach > 1e-9 else 0.0
+        return goal if out <= 0.0 else goal - away * (out / reach)
 
     def _apply_hand(self, hand: _Hand, q: np.ndarray) -> None:
         """Move the offer goal now; queue the re-conditioning of the ProMPs into/out of it.

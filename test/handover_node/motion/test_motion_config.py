@@ -14,7 +14,10 @@ def test_a_motion_file_states_only_what_differs_from_its_base(tmp_path):
     paced = MotionConfig.from_yaml(REPO / 'config' / 'motion_human_paced.yaml')
     assert paced.tempo.enabled and not base.tempo.enabled
     assert paced.demos.profile == 'phase' and base.demos.profile == 'min_jerk'
-    assert dataclasses.replace(paced, tempo=base.tempo, demos=base.demos) == base
+    assert paced.hand.wait_speed > 0.0 == base.hand.wait_speed
+    assert dataclasses.replace(paced, tempo=base.tempo, demos=base.demos,
+                               hand=base.hand) == base
+    assert dataclasses.replace(paced.hand, wait_speed=0.0, catch_up=0.0) == base.hand
     loop = tmp_path / 'loop.yaml'
     loop.write_text('base: loop.yaml\nmotion: {}\n')
     with pytest.raises(ConfigError, match='includes itself'):
@@ -23,6 +26,16 @@ def test_a_motion_file_states_only_what_differs_from_its_base(tmp_path):
     base_file = REPO / 'config' / 'motion.yaml'
     bad.write_text(f'base: {base_file}\nmotion: {{tempo: {{near_speed: -1}}}}\n')
     with pytest.raises(ConfigError, match='tempo.near_speed'):
+        MotionConfig.from_yaml(bad)
+
+
+@pytest.mark.parametrize('field, value', [('wait_speed', -0.1), ('catch_up', "'fast'"),
+                                          ('max_speed', 11)])
+def test_a_hand_speed_outside_its_range_names_its_field(tmp_path, field, value):
+    base_file = REPO / 'config' / 'motion.yaml'
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'base: {base_file}\nmotion: {{hand: {{{field}: {value}}}}}\n')
+    with pytest.raises(ConfigError, match=f'hand.{field} must be in'):
         MotionConfig.from_yaml(bad)
 
 

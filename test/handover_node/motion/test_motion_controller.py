@@ -519,6 +519,66 @@ def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, li
     assert np.linalg.norm(points[-1] - hand) < 0.05
 
 
+def _hand_config(config, **hand):
+    return dataclasses.replace(config, hand=dataclasses.replace(config.hand, **hand))
+
+
+def _goal_path(config, library, hand_at, ticks=700):
+    """Run a left offer to a hand at ``hand_at(t)``; return the handover points and the TCP.
+
+    The points are the offer's handover point per tick, ``tcp`` where the command puts the TCP,
+    and ``start`` the default handover point they start from.
+    """
+    c = make(config, library)
+    start = _default_point(c)
+    tcp0 = c.kin.fk(c.filter.p)[0]
+    points = []
+    for t, lam, phi, dphi in list(handover_sweep(side='left'))[:ticks]:
+        c.set_cues(OFFER_CUES)
+        c.set_hand_positions(left=hand_at(t, start, tcp0), right=None)
+        c.tick(lam, phi, dphi)
+        points.append(_default_point(c))
+    return np.array(points), start, tcp0
+
+
+def _coming_in(t, start, tcp0):
+    """Return a hand 0.15 m beyond the default point, brought to it towards the TCP at 0.3 m/s."""
+    out = (start + [0.0, 0.0, 0.05] - tcp0) / np.linalg.norm(start + [0.0, 0.0, 0.05] - tcp0)
+    return start + out * max(0.15 - 0.3 * t, 0.0)
+
+
+def test_a_goal_waits_for_a_hand_brought_towards_the_tcp(config, library):
+    """With wait_speed the goal does not go out to meet a hand still coming in; without it does.
+
+    The hand stops at the default point: a goal moved out to meet it comes back.
+    """
+    # (the first solve comes before a velocity is known: one step of max_speed out)
+    for wait, beyond in ((0.05, (None, 0.01)), (0.0, (0.03, None))):
+        cfg = _hand_config(config, wait_speed=wait)
+        points, start, tcp0 = _goal_path(cfg, library, _coming_in)
+        away = start + [0.0, 0.0, cfg.hand.tcp_offset] - tcp0
+        out = (points - start) @ (away / np.linalg.norm(away))
+        low, high = beyond
+        assert low is None or out.max() > low, (wait, out.max())
+        assert high is None or out.max() < high, (wait, out.max())
+        assert np.linalg.norm(points[-1] - start) < 0.01   # both end at the hand
+
+
+def test_a_goal_behind_a_moving_hand_catches_up_at_catch_up_faster(config, library):
+    """A hand moving sideways at 0.05 m/s: its goal moves at most 0.05 + catch_up m/s."""
+    def sideways(t, start, tcp0):
+        return start + [0.0, 0.15 + 0.05 * t, 0.0]
+
+    hc = config.hand
+    interval = max(hc.min_interval, DT)
+    for catch_up, fastest in ((0.1, 0.15), (0.0, hc.max_speed)):
+        points, start, _ = _goal_path(_hand_config(config, catch_up=catch_up), library, sideways)
+        steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        # the first solves start from the default point (no velocity yet); then at most fastest
+        assert steps[20:].max() <= fastest * interval + 1e-3, (catch_up, steps[20:].max())
+        assert steps[20:].max() > 0.8 * fastest * interval, (catch_up, steps[20:].max())
+
+
 def test_a_release_from_the_default_offer_starts_where_the_arm_waits(config, library):
     """With no hand perceived the primitives into and out of an offer meet its default pose.
 
