@@ -117,6 +117,7 @@ TARGETS: Tuple[Target, ...] = (
                     'the_tempo_governor_slows_a_fast_reach_only_when_it_is_on',
                     'the_governor_bounds_the_acceleration_of_the_mixed_path',
                     'the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo',
+                    'the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_second',
                     'a_goal_waits_for_a_hand_brought_towards_the_tcp',
                     'a_goal_behind_a_moving_hand_catches_up_at_catch_up_faster',
                     'an_unknown_finger_opening_holds_no_object',

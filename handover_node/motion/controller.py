@@ -80,6 +80,7 @@ class _Hand:
     lead_until: float = -np.inf             # controller time (s) the offer leads until
     velocity: np.ndarray | None = None      # perceived hand velocity (m/s), None: not known
     seen_at: float = -np.inf                # controller time (s) the position last changed
+    track: list = dataclasses.field(default_factory=list)  # recent (time, position) changes
 
 
 #: m: an opening the interlock holds back counts as a refused release from this size on, and
@@ -87,9 +88,12 @@ class _Hand:
 RELEASE_REQUEST_MIN = 1e-3
 #: The longest time (s) one tick's gripper step may make up for (missed ticks, not a stall).
 GRIPPER_CATCH_UP = 0.1
-#: s: a hand velocity is estimated from position changes at most this far apart, and holds
-#: for at most this long after the last change (a hand perceived at 30 Hz changes every 33 ms)
-HAND_VELOCITY_SPAN = 0.1
+#: s: a hand's velocity is its displacement over the newest span of its perceived positions
+#: at least this long (four frames at 30 Hz: the noise of one position weighs a quarter)
+HAND_VELOCITY_BASELINE = 0.1
+#: s: a hand whose perceived position has not changed for this long is at rest (velocity None),
+#: and changes further apart than this start a new track
+HAND_VELOCITY_STALE = 0.1
 
 
 class HandoverController:
@@ -201,22 +205,25 @@ class HandoverController:
     def _track_hand(self, hand: _Hand, p: np.ndarray) -> None:
         """Take a perceived position; estimate the hand's velocity from its changes.
 
-        The mean of the last two finite differences between changes at most
-        HAND_VELOCITY_SPAN apart (a position given again each tick is not a change).
+        The displacement over the newest span of changes at least HAND_VELOCITY_BASELINE long
+        (or the longest there is), per second; a position given again each tick is no change.
         """
         if hand.position is None or np.any(p != hand.position):
-            span = self._time - hand.seen_at
-            if hand.position is not None and 0.0 < span <= HAND_VELOCITY_SPAN:
-                v = (p - hand.position) / span
-                hand.velocity = v if hand.velocity is None else 0.5 * (v + hand.velocity)
-            else:
-                hand.velocity = None
-            hand.seen_at = self._time
+            now = self._time
+            if hand.position is None or now - hand.seen_at > HAND_VELOCITY_STALE:
+                hand.track = []
+            hand.track.append((now, p.copy()))
+            older = [k for k, (t, _) in enumerate(hand.track) if now - t >= HAND_VELOCITY_BASELINE]
+            first = older[-1] if older else 0
+            del hand.track[:first]
+            t0, p0 = hand.track[0]
+            hand.velocity = (p - p0) / (now - t0) if now > t0 else None
+            hand.seen_at = now
         hand.position = p.copy()
 
     def _hand_velocity(self, hand: _Hand) -> np.ndarray | None:
         """Return the hand's velocity (m/s) if known and recent, else None (at rest or lost)."""
-        if hand.velocity is None or self._time - hand.seen_at > HAND_VELOCITY_SPAN:
+        if hand.velocity is None or self._time - hand.seen_at > HAND_VELOCITY_STALE:
             return None
         return hand.velocity
 

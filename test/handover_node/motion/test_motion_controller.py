@@ -519,6 +519,41 @@ def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, li
     assert np.linalg.norm(points[-1] - hand) < 0.05
 
 
+def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_second(
+        config, library):
+    """A hand's velocity is its displacement per second over its newest frames 0.1 s apart.
+
+    Frames come at 30 Hz, each given again every tick; a hand not seen to move for 0.1 s is at
+    rest.
+    """
+    c = make(config, library)
+    hand = c._hands['left']
+    rng = np.random.default_rng(3)
+    start, v = np.array([0.6, -0.2, 0.4]), np.array([-0.3, 0.1, 0.0])
+    estimates, noisy = [], []
+    for k in range(250):            # 1 s at 250 Hz
+        frame = int(k * 30 / 250)
+        t = frame / 30
+        p = start + v * t if k < 200 else start + v * (199 * 30 // 250) / 30
+        c.set_hand_positions(left=p, right=None)
+        c.hold()
+        if 50 <= k < 200:
+            estimates.append(c._hand_velocity(hand))
+    np.testing.assert_allclose(np.array(estimates), np.tile(v, (150, 1)), atol=0.02)
+    assert c._hand_velocity(hand) is None      # still for 0.2 s
+    for k in range(250):            # at rest, perceived with 1.5 cm noise
+        frame = int(k * 30 / 250)
+        if k == 0 or frame != int((k - 1) * 30 / 250):
+            p = start + rng.normal(0.0, 0.015, 3)
+        c.set_hand_positions(left=p, right=None)
+        c.hold()
+        if k >= 50:
+            noisy.append(np.linalg.norm(c._hand_velocity(hand)))
+    # the noise of two positions over a tenth of a second: 0.015 √6 / 0.1 ≈ 0.37 m/s rms (an
+    # exponential mean of the frame differences, v ← (v + Δp/Δt) / 2, would be 0.45 m/s)
+    assert np.sqrt(np.mean(np.square(noisy))) < 0.41, np.sqrt(np.mean(np.square(noisy)))
+
+
 def _hand_config(config, **hand):
     return dataclasses.replace(config, hand=dataclasses.replace(config.hand, **hand))
 
