@@ -197,12 +197,13 @@ class HandConfig:
     reference a slowed phase slows.
 
     A hand the person is still bringing out is a moving target. ``wait_speed`` (m/s): while the
-    perceived hand comes towards the TCP faster than this, its goal does not move away from the
-    TCP towards it (it would pass the goal and stop nearer the arm, and the goal would have to
-    come back); it moves sideways as usual. ``catch_up`` (m/s): while the hand moves, its goal
-    moves at most this much faster than the hand (the hand's speed from the changes of its
-    perceived position; times the tempo with the governor), so that a goal behind a hand moving
-    sideways near the TCP closes in slowly instead of at ``max_speed``. 0 turns either off.
+    perceived hand, within ``lead_radius`` of its goal, comes towards the TCP faster than this,
+    the goal does not move away from the TCP towards it (the hand would pass the goal and stop
+    nearer the arm, and the goal would have to come back); it moves sideways as usual.
+    ``catch_up`` (m/s): while the hand moves, its goal moves at most this much faster than the
+    hand (the hand's speed from the changes of its perceived position; times the tempo with the
+    governor), so that a goal behind a hand moving sideways near the TCP closes in slowly
+    instead of at ``max_speed``. 0 turns either off.
 
     Who picks the handover location: when the person offers a hand, the arm may already be on
     its way to that offer (a robot that leads). If it has gone at least ``lead_progress`` of the

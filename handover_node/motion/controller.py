@@ -397,13 +397,17 @@ class HandoverController:
                   offset: np.ndarray) -> np.ndarray:
         """Return ``goal`` without its move away from the TCP while the hand comes to the TCP.
 
-        A hand coming towards the TCP faster than ``hand.wait_speed`` will stop nearer the arm
-        than it is now: a goal moved out to meet it would have to come back (see HandConfig).
+        A hand within ``hand.lead_radius`` of the goal that comes towards the TCP faster than
+        ``hand.wait_speed`` will stop nearer the arm than it is now: a goal moved out to meet
+        it would have to come back (see HandConfig).
         """
+        hc = self.config.hand
+        if float(np.linalg.norm(hand.position - start)) > hc.lead_radius:
+            return goal  # a hand far from the goal (out of reach, say) is followed
         tcp = self.kin.fk(self.filter.p)[0]
         to_tcp = tcp - (hand.position + offset)
         gap = float(np.linalg.norm(to_tcp))
-        if gap < 1e-9 or float(velocity @ to_tcp) / gap <= self.config.hand.wait_speed:
+        if gap < 1e-9 or float(velocity @ to_tcp) / gap <= hc.wait_speed:
             return goal
         away = start + offset - tcp  # from the TCP to where it goes now
         reach = float(np.linalg.norm(away))

@@ -576,26 +576,31 @@ def _goal_path(config, library, hand_at, ticks=700):
     return np.array(points), start, tcp0
 
 
-def _coming_in(t, start, tcp0):
-    """Return a hand 0.15 m beyond the default point, brought to it towards the TCP at 0.3 m/s."""
-    out = (start + [0.0, 0.0, 0.05] - tcp0) / np.linalg.norm(start + [0.0, 0.0, 0.05] - tcp0)
-    return start + out * max(0.15 - 0.3 * t, 0.0)
+def _coming_in(beyond):
+    """Return a hand ``beyond`` m past the default point, brought to it towards the TCP."""
+    def hand_at(t, start, tcp0):
+        out = start + [0.0, 0.0, 0.05] - tcp0
+        return start + out / np.linalg.norm(out) * max(beyond - 0.3 * t, 0.0)
+
+    return hand_at
 
 
 def test_a_goal_waits_for_a_hand_brought_towards_the_tcp(config, library):
     """With wait_speed the goal does not go out to meet a hand still coming in; without it does.
 
-    The hand stops at the default point: a goal moved out to meet it comes back.
+    The hand, 0.15 m out and within lead_radius, stops at the default point: a goal moved out
+    to meet it comes back. A hand further out than lead_radius is followed all the same.
     """
     # (the first solve comes before a velocity is known: one step of max_speed out)
-    for wait, beyond in ((0.05, (None, 0.01)), (0.0, (0.03, None))):
+    for wait, beyond, bounds in ((0.05, 0.15, (None, 0.01)), (0.0, 0.15, (0.03, None)),
+                                 (0.05, 0.3, (0.03, None))):
         cfg = _hand_config(config, wait_speed=wait)
-        points, start, tcp0 = _goal_path(cfg, library, _coming_in)
+        points, start, tcp0 = _goal_path(cfg, library, _coming_in(beyond))
         away = start + [0.0, 0.0, cfg.hand.tcp_offset] - tcp0
         out = (points - start) @ (away / np.linalg.norm(away))
-        low, high = beyond
-        assert low is None or out.max() > low, (wait, out.max())
-        assert high is None or out.max() < high, (wait, out.max())
+        low, high = bounds
+        assert low is None or out.max() > low, (wait, beyond, out.max())
+        assert high is None or out.max() < high, (wait, beyond, out.max())
         assert np.linalg.norm(points[-1] - start) < 0.01   # both end at the hand
 
 
