@@ -37,6 +37,10 @@ NEAR_PERSON = 0.30
 ARRIVAL_DISTANCE = 0.10
 #: m: psm_node's contact cue (the release's drive) is full from this TCP–hand distance on.
 CONTACT_DISTANCE = CueConfig().contact_near
+#: s: the TCP's speed is taken by central differences over this span
+TCP_SMOOTH = 0.02
+#: s: a hand's velocity over this span (three frames of a 30 Hz perception stream)
+HAND_SMOOTH = 0.1
 #: the parts of the time from the first offer to the transfer (:func:`approach_phases`)
 APPROACH_KEYS = ('offer_to_arrival_s', 'arrival_to_contact_s', 'contact_to_transfer_s')
 
@@ -316,7 +320,7 @@ def cap_shares(q_cmd: np.ndarray, dt: float) -> dict:
             'velocity': float(vel[moving].mean())}
 
 
-def tcp_speed(t: np.ndarray, ee: np.ndarray, smooth: float = 0.02) -> np.ndarray:
+def tcp_speed(t: np.ndarray, ee: np.ndarray, smooth: float = TCP_SMOOTH) -> np.ndarray:
     """Return the TCP speed (m/s) by central differences over about `smooth` s."""
     return np.linalg.norm(_velocity(np.asarray(t, dtype=float), np.asarray(ee, dtype=float),
                                     smooth), axis=1)
@@ -328,16 +332,21 @@ def arrival_speed(log: RunLog, side: Optional[str], distance: float = ARRIVAL_DI
 
     ``relative``: the TCP's speed relative to that hand, the speed that speed and separation
     monitoring bounds (the same as the TCP's own for a hand at rest; for a hand that moves
-    it leaves out the part of the TCP's motion that follows the hand). None without a
-    receiving hand or if the TCP never comes that close.
+    it leaves out the part of the TCP's motion that follows the hand). The hand's velocity
+    is taken over :data:`HAND_SMOOTH` (a recorded hand is a 30 Hz stream held between frames).
+    None without a receiving hand or if the TCP never comes that close.
     """
     if side not in ('left', 'right'):
         return None
-    offset = log.ee - log.hands[side]
-    inside = np.flatnonzero(np.linalg.norm(offset, axis=1) <= distance)
+    hand = log.hands[side]
+    inside = np.flatnonzero(np.linalg.norm(log.ee - hand, axis=1) <= distance)
     if inside.size == 0:
         return None
-    return float(tcp_speed(log.t, offset if relative else log.ee)[inside[0]])
+    t = np.asarray(log.t, dtype=float)
+    v = _velocity(t, np.asarray(log.ee, dtype=float), TCP_SMOOTH)
+    if relative:
+        v = v - _velocity(t, np.asarray(hand, dtype=float), HAND_SMOOTH)
+    return float(np.linalg.norm(v[inside[0]]))
 
 
 def peak_speed_near(log: RunLog, radius: float = NEAR_PERSON) -> Optional[float]:

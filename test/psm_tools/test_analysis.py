@@ -226,3 +226,11 @@ def test_arrival_speed_relative_to_a_moving_hand():
     assert an.arrival_speed(log, 'left') == pytest.approx(np.hypot(0.2, 0.06), rel=1e-6)
     assert an.arrival_speed(log, 'left', relative=True) == pytest.approx(0.2, rel=1e-6)
     assert an.arrival_speed(log, 'right', relative=True) is None
+    # a recorded hand: frames at 30 Hz, held between them, moving sideways at 0.3 m/s with the
+    # TCP, which closes in at 0.05 m/s (a 20 ms difference sees a standing hand or a 1 cm jump)
+    t = np.arange(0.0, 6.0, 0.004)
+    zero = np.zeros_like(t)
+    x = np.stack([0.05 * t, 0.3 * t, zero], axis=1)
+    held = np.stack([np.full_like(t, 0.35), 0.3 * np.floor(t * 30) / 30, zero], axis=1)
+    log = _log(t, x, hands={'left': held, 'right': held + [0.0, 5.0, 0.0]})
+    assert an.arrival_speed(log, 'left', relative=True) == pytest.approx(0.05, abs=0.01)
