@@ -519,6 +519,16 @@ def test_the_offer_goal_follows_the_hand_at_max_speed_times_the_tempo(config, li
     assert np.linalg.norm(points[-1] - hand) < 0.05
 
 
+def _frames(c, positions, ticks):
+    """Give ``positions(t)`` as 30 Hz frames, each again every tick; return the estimates."""
+    out = []
+    for k in range(ticks):
+        c.set_hand_positions(left=positions(int(k * 30 / 250) / 30), right=None)
+        c.hold()
+        out.append(c._hand_velocity(c._hands['left']))
+    return out
+
+
 def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_second(
         config, library):
     """A hand's velocity is its displacement per second over its newest frames 0.1 s apart.
@@ -527,31 +537,57 @@ def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_
     rest.
     """
     c = make(config, library)
-    hand = c._hands['left']
-    rng = np.random.default_rng(3)
     start, v = np.array([0.6, -0.2, 0.4]), np.array([-0.3, 0.1, 0.0])
-    estimates, noisy = [], []
-    for k in range(250):            # 1 s at 250 Hz
-        frame = int(k * 30 / 250)
-        t = frame / 30
-        p = start + v * t if k < 200 else start + v * (199 * 30 // 250) / 30
-        c.set_hand_positions(left=p, right=None)
-        c.hold()
-        if 50 <= k < 200:
-            estimates.append(c._hand_velocity(hand))
-    np.testing.assert_allclose(np.array(estimates), np.tile(v, (150, 1)), atol=0.02)
-    assert c._hand_velocity(hand) is None      # still for 0.2 s
-    for k in range(250):            # at rest, perceived with 1.5 cm noise
-        frame = int(k * 30 / 250)
-        if k == 0 or frame != int((k - 1) * 30 / 250):
-            p = start + rng.normal(0.0, 0.015, 3)
-        c.set_hand_positions(left=p, right=None)
-        c.hold()
-        if k >= 50:
-            noisy.append(np.linalg.norm(c._hand_velocity(hand)))
+    w = np.array([0.0, 0.2, 0.1])
+
+    def moving(t):      # v for 0.6 s, then w for 0.4 s, then at rest
+        return start + v * min(t, 0.6) + w * min(max(t - 0.6, 0.0), 0.4)
+
+    est = _frames(c, moving, 750)
+    np.testing.assert_allclose(np.array(est[50:150]), np.tile(v, (100, 1)), atol=0.02)
+    # the newest tenth of a second: w from 0.14 s after the change on
+    np.testing.assert_allclose(np.array(est[185:250]), np.tile(w, (65, 1)), atol=0.02)
+    # at rest from 1 s: None from 0.1 s after the last change on, however long it lasts
+    assert [k for k, e in enumerate(est) if k >= 285 and e is not None] == []
+    rng = np.random.default_rng(3)
+    frames = {}
+
+    def noisy(t):       # at rest, perceived with 1.5 cm noise
+        return frames.setdefault(t, start + rng.normal(0.0, 0.015, 3))
+
+    speeds = [np.linalg.norm(e) for e in _frames(c, noisy, 250)[50:]]
     # the noise of two positions over a tenth of a second: 0.015 √6 / 0.1 ≈ 0.37 m/s rms (an
     # exponential mean of the frame differences, v ← (v + Δp/Δt) / 2, would be 0.45 m/s)
-    assert np.sqrt(np.mean(np.square(noisy))) < 0.41, np.sqrt(np.mean(np.square(noisy)))
+    assert np.sqrt(np.mean(np.square(speeds))) < 0.41, np.sqrt(np.mean(np.square(speeds)))
+
+
+def _solve_ticks(c, left, right, ticks):
+    """Tick the holding state with hands at ``left(k)``, ``right(k)`` (None: not perceived)."""
+    lam = in_state('holding')
+    for k in range(ticks):
+        c.set_cues({'readiness': 1.0, 'extension_left': 1.0, 'extension_right': 1.0})
+        c.set_hand_positions(left=left(k), right=right(k))
+        c.tick(lam, np.zeros_like(lam))
+
+
+def test_a_hand_moved_by_less_than_min_move_keeps_its_goal_and_a_lost_one_goes_back(
+        config, library):
+    """A goal is solved again only for a hand moved more than min_move (5 mm), either way.
+
+    A hand no longer perceived sends its goal back to the default offer pose.
+    """
+    c = make(config, library)
+    default_q = c.offer_joints['left'].copy()
+    p = _default_point(c) + [0.04, 0.03, 0.0]
+    _solve_ticks(c, lambda k: p, lambda k: None, 100)
+    goal = c._hands['left'].solved_at.copy()
+    assert np.linalg.norm(goal - p) <= config.hand.min_move
+    for nudge in ([-0.002, 0.0, 0.0], [0.0, -0.002, 0.0], [0.002, 0.002, 0.0]):
+        _solve_ticks(c, lambda k: goal + nudge, lambda k: None, 20)
+        np.testing.assert_array_equal(c._hands['left'].solved_at, goal)
+    _solve_ticks(c, lambda k: None, lambda k: None, 2)
+    assert c._hands['left'].solved_at is None
+    np.testing.assert_allclose(c.offer_joints['left'], default_q, atol=1e-12)
 
 
 def _hand_config(config, **hand):
@@ -576,32 +612,61 @@ def _goal_path(config, library, hand_at, ticks=700):
     return np.array(points), start, tcp0
 
 
-def _coming_in(beyond):
-    """Return a hand ``beyond`` m past the default point, brought to it towards the TCP."""
+def _coming_in(beyond, speed=0.3, inside=0.0, side=0.0):
+    """Return a hand brought towards the TCP on the line from it through the default point.
+
+    It starts ``beyond`` m past the default point, ``side`` m to the side of that line, comes
+    in at ``speed`` and stops ``inside`` m before the point.
+    """
     def hand_at(t, start, tcp0):
         out = start + [0.0, 0.0, 0.05] - tcp0
-        return start + out / np.linalg.norm(out) * max(beyond - 0.3 * t, 0.0)
+        out = out / np.linalg.norm(out)
+        across = np.cross(out, [0.0, 0.0, 1.0])
+        across = across / np.linalg.norm(across)
+        return start + out * max(beyond - speed * t, -inside) + across * side
 
     return hand_at
+
+
+def _along_and_across(cfg, library, hand_at):
+    """Run the offer; return the goal's path along and across the TCP's line, and the hand's."""
+    points, start, tcp0 = _goal_path(cfg, library, hand_at)
+    out = start + [0.0, 0.0, cfg.hand.tcp_offset] - tcp0
+    out = out / np.linalg.norm(out)
+    across = np.cross(out, [0.0, 0.0, 1.0])
+    across = across / np.linalg.norm(across)
+    hands = np.array([hand_at(t, start, tcp0) for t, *_ in
+                      list(handover_sweep(side='left'))[:len(points)]])
+    return (points - start) @ out, (points - start) @ across, points, hands
 
 
 def test_a_goal_waits_for_a_hand_brought_towards_the_tcp(config, library):
     """With wait_speed the goal does not go out to meet a hand still coming in; without it does.
 
-    The hand, 0.15 m out and within lead_radius, stops at the default point: a goal moved out
-    to meet it comes back. A hand further out than lead_radius is followed all the same.
+    The hand, 0.15 m out, 4 cm to the side and within lead_radius, comes in at 0.3 m/s and
+    stops 5 cm nearer the arm than the default point. The waiting goal moves to the side at
+    once, never out, and follows the hand in once it has passed the point; without waiting it
+    goes out to meet the hand and has to come back.
     """
+    waiting = _hand_config(config, wait_speed=0.05)
+    path = _coming_in(0.15, inside=0.05, side=0.04)
+    along, across, points, hands = _along_and_across(waiting, library, path)
     # (the first solve comes before a velocity is known: one step of max_speed out)
-    for wait, beyond, bounds in ((0.05, 0.15, (None, 0.01)), (0.0, 0.15, (0.03, None)),
-                                 (0.05, 0.3, (0.03, None))):
-        cfg = _hand_config(config, wait_speed=wait)
-        points, start, tcp0 = _goal_path(cfg, library, _coming_in(beyond))
-        away = start + [0.0, 0.0, cfg.hand.tcp_offset] - tcp0
-        out = (points - start) @ (away / np.linalg.norm(away))
-        low, high = bounds
-        assert low is None or out.max() > low, (wait, beyond, out.max())
-        assert high is None or out.max() < high, (wait, beyond, out.max())
-        assert np.linalg.norm(points[-1] - start) < 0.01   # both end at the hand
+    assert along.max() < 0.008, along.max()
+    assert across[100] > 0.03, across[100]      # 0.4 s: the hand is still 3 cm out
+    stop = int(0.2 / 0.3 * 250)                  # the hand stops here
+    assert np.linalg.norm(points[stop + 10] - hands[stop + 10]) < 0.015
+    assert np.linalg.norm(points[-1] - hands[-1]) < 0.003
+    along, *_ = _along_and_across(_hand_config(config, wait_speed=0.0), library, path)
+    assert along.max() > 0.03, along.max()
+
+
+def test_a_goal_follows_a_slow_or_far_hand_out_all_the_same(config, library):
+    """Slower than wait_speed (0.02 against 0.05 m/s), or beyond lead_radius: no waiting."""
+    waiting = _hand_config(config, wait_speed=0.05)
+    for path in (_coming_in(0.05, speed=0.02), _coming_in(0.3)):
+        along, *_ = _along_and_across(waiting, library, path)
+        assert along.max() > 0.03, along.max()
 
 
 def test_a_goal_behind_a_moving_hand_catches_up_at_catch_up_faster(config, library):
