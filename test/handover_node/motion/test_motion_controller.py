@@ -540,15 +540,21 @@ def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_
     start, v = np.array([0.6, -0.2, 0.4]), np.array([-0.3, 0.1, 0.0])
     w = np.array([0.0, 0.2, 0.1])
 
-    def moving(t):      # v for 0.6 s, then w for 0.4 s, then at rest
-        return start + v * min(t, 0.6) + w * min(max(t - 0.6, 0.0), 0.4)
+    def moving(t):      # v for 0.6 s, w for 0.4 s, at rest for 2 s, then v again
+        return (start + v * min(t, 0.6) + w * min(max(t - 0.6, 0.0), 0.4)
+                + v * max(t - 3.0, 0.0))
 
-    est = _frames(c, moving, 750)
+    est = _frames(c, moving, 875)
+    assert est[0] is None                       # one position: no velocity yet
     np.testing.assert_allclose(np.array(est[50:150]), np.tile(v, (100, 1)), atol=0.02)
     # the newest tenth of a second: w from 0.14 s after the change on
     np.testing.assert_allclose(np.array(est[185:250]), np.tile(w, (65, 1)), atol=0.02)
     # at rest from 1 s: None from 0.1 s after the last change on, however long it lasts
-    assert [k for k, e in enumerate(est) if k >= 285 and e is not None] == []
+    assert [k for k, e in enumerate(est[:750]) if k >= 285 and e is not None] == []
+    # moving again after the rest (its first change at tick 759): a new track, v from its
+    # second frame on (tick 767), not the mean since the rest began
+    assert est[759] is None
+    np.testing.assert_allclose(np.array(est[767:875]), np.tile(v, (108, 1)), atol=0.02)
     rng = np.random.default_rng(3)
     frames = {}
 
@@ -588,6 +594,23 @@ def test_a_hand_moved_by_less_than_min_move_keeps_its_goal_and_a_lost_one_goes_b
     _solve_ticks(c, lambda k: None, lambda k: None, 2)
     assert c._hands['left'].solved_at is None
     np.testing.assert_allclose(c.offer_joints['left'], default_q, atol=1e-12)
+
+
+def test_the_second_hand_is_followed_whatever_the_first_does(config, library):
+    """The right goal follows its hand while the left one is lost, settled or not offered."""
+    c = make(config, library)
+    right0 = c.kin.fk(c.offer_joints['right'])[0] - [0.0, 0.0, config.hand.tcp_offset]
+    left = _default_point(c) + [0.04, 0.0, 0.0]
+    cues = {'readiness': 1.0, 'extension_left': 1.0, 'extension_right': 1.0}
+    lam = in_state('holding')
+    for left_at, right_at, left_out in ((None, right0 + [0.04, 0.0, 0.0], 1.0),
+                                        (left, right0 + [0.04, 0.06, 0.0], 1.0),
+                                        (left, right0 + [0.0, 0.06, 0.05], 0.0)):
+        for _ in range(150):
+            c.set_cues({**cues, 'extension_left': left_out})
+            c.set_hand_positions(left=left_at, right=right_at)
+            c.tick(lam, np.zeros_like(lam))
+        assert np.linalg.norm(c._hands['right'].solved_at - right_at) <= config.hand.min_move
 
 
 def _hand_config(config, **hand):
