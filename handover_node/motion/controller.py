@@ -405,15 +405,12 @@ class HandoverController:
         if float(np.linalg.norm(hand.position - start)) > hc.lead_radius:
             return goal  # a hand far from the goal (out of reach, say) is followed
         tcp = self.kin.fk(self.filter.p)[0]
-        to_tcp = tcp - (hand.position + offset)
-        gap = float(np.linalg.norm(to_tcp))
-        if gap < 1e-9 or float(velocity @ to_tcp) / gap <= hc.wait_speed:
-            return goal
+        to_tcp = tcp - (hand.position + offset)  # from where the TCP meets the hand
+        if float(velocity @ to_tcp) <= hc.wait_speed * float(np.linalg.norm(to_tcp)):
+            return goal  # not coming towards the TCP faster than wait_speed
         away = start + offset - tcp  # from the TCP to where it goes now
-        reach = float(np.linalg.norm(away))
-        move = goal - start
-        out = float(move @ away) / reach if reach > 1e-9 else 0.0
-        return goal if out <= 0.0 else goal - away * (out / reach)
+        out = float((goal - start) @ away)
+        return goal if out <= 0.0 else goal - away * (out / float(away @ away))
 
     def _apply_hand(self, hand: _Hand, q: np.ndarray) -> None:
         """Move the offer goal now; queue the re-conditioning of the ProMPs into/out of it.
