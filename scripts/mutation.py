@@ -136,6 +136,7 @@ TARGETS: Tuple[Target, ...] = (
                     'the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_second',
                     'a_hand_moved_by_less_than_min_move_keeps_its_goal_and_a_lost_one_goes_back',
                     'the_second_hand_is_followed_whatever_the_first_does',
+                    'a_goal_reaches_its_hand_exactly_and_moves_on_its_first_solve',
                     'a_goal_waits_for_a_hand_brought_towards_the_tcp',
                     'a_goal_follows_a_slow_or_far_hand_out_all_the_same',
                     'a_goal_behind_a_moving_hand_catches_up_at_catch_up_faster',

@@ -540,9 +540,11 @@ def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_
     start, v = np.array([0.6, -0.2, 0.4]), np.array([-0.3, 0.1, 0.0])
     w = np.array([0.0, 0.2, 0.1])
 
-    def moving(t):      # v for 0.6 s, w for 0.4 s, at rest for 2 s, then v again
+    u = np.array([-0.2, -0.1, -0.05])   # every coordinate falls
+
+    def moving(t):      # v for 0.6 s, w for 0.4 s, at rest for 2 s, then u
         return (start + v * min(t, 0.6) + w * min(max(t - 0.6, 0.0), 0.4)
-                + v * max(t - 3.0, 0.0))
+                + u * max(t - 3.0, 0.0))
 
     est = _frames(c, moving, 875)
     assert est[0] is None                       # one position: no velocity yet
@@ -551,10 +553,10 @@ def test_the_hand_velocity_comes_from_its_perceived_positions_over_a_tenth_of_a_
     np.testing.assert_allclose(np.array(est[185:250]), np.tile(w, (65, 1)), atol=0.02)
     # at rest from 1 s: None from 0.1 s after the last change on, however long it lasts
     assert [k for k, e in enumerate(est[:750]) if k >= 285 and e is not None] == []
-    # moving again after the rest (its first change at tick 759): a new track, v from its
+    # moving again after the rest (its first change at tick 759): a new track, u from its
     # second frame on (tick 767), not the mean since the rest began
     assert est[759] is None
-    np.testing.assert_allclose(np.array(est[767:875]), np.tile(v, (108, 1)), atol=0.02)
+    np.testing.assert_allclose(np.array(est[767:875]), np.tile(u, (108, 1)), atol=0.02)
     rng = np.random.default_rng(3)
     frames = {}
 
@@ -611,6 +613,29 @@ def test_the_second_hand_is_followed_whatever_the_first_does(config, library):
             c.set_hand_positions(left=left_at, right=right_at)
             c.tick(lam, np.zeros_like(lam))
         assert np.linalg.norm(c._hands['right'].solved_at - right_at) <= config.hand.min_move
+
+
+def test_a_goal_reaches_its_hand_exactly_and_moves_on_its_first_solve(config, library):
+    """The last step ends at the hand, not a full step beyond; max_speed 0 jumps at once.
+
+    With max_speed 1 m/s a step is 2 cm: a hand 1 cm from a settled goal is met, not passed.
+    The first solve moves the goal however long the controller has run before the hand came.
+    """
+    fast = _hand_config(config, max_speed=1.0)
+    c = make(fast, library)
+    d0 = _default_point(c)
+    p = d0 + [0.04, 0.0, 0.0]
+    _solve_ticks(c, lambda k: None, lambda k: None, 300)          # 1.2 s without a hand
+    _solve_ticks(c, lambda k: p, lambda k: None, 1)
+    moved = np.linalg.norm(c._hands['left'].solved_at - d0)
+    assert moved > 0.01, moved                                     # one 2 cm step
+    _solve_ticks(c, lambda k: p, lambda k: None, 100)
+    q = p + [0.0, 0.01, 0.0]
+    _solve_ticks(c, lambda k: q, lambda k: None, 100)
+    np.testing.assert_allclose(c._hands['left'].solved_at, q, atol=1e-9)
+    c = make(_hand_config(config, max_speed=0.0), library)
+    _solve_ticks(c, lambda k: p, lambda k: None, 1)
+    np.testing.assert_allclose(c._hands['left'].solved_at, p, atol=1e-9)
 
 
 def _hand_config(config, **hand):
