@@ -642,11 +642,12 @@ def _hand_config(config, **hand):
     return dataclasses.replace(config, hand=dataclasses.replace(config.hand, **hand))
 
 
-def _goal_path(config, library, hand_at, ticks=700):
+def _goal_path(config, library, hand_at, ticks=700, hold=False):
     """Run a left offer to a hand at ``hand_at(t)``; return the handover points and the TCP.
 
-    The points are the offer's handover point per tick, ``tcp`` where the command puts the TCP,
-    and ``start`` the default handover point they start from.
+    The points are the offer's handover point per tick, ``tcp0`` where the TCP starts, and
+    ``start`` the default handover point they start from. ``hold``: the arm holds still at
+    home (Λ on ``home``) instead of running the handover sweep, so the TCP stays at ``tcp0``.
     """
     c = make(config, library)
     start = _default_point(c)
@@ -655,6 +656,8 @@ def _goal_path(config, library, hand_at, ticks=700):
     for t, lam, phi, dphi in list(handover_sweep(side='left'))[:ticks]:
         c.set_cues(OFFER_CUES)
         c.set_hand_positions(left=hand_at(t, start, tcp0), right=None)
+        if hold:
+            lam, phi, dphi = in_state('home'), np.zeros_like(lam), None
         c.tick(lam, phi, dphi)
         points.append(_default_point(c))
     return np.array(points), start, tcp0
@@ -677,8 +680,11 @@ def _coming_in(beyond, speed=0.3, inside=0.0, side=0.0):
 
 
 def _along_and_across(cfg, library, hand_at):
-    """Run the offer; return the goal's path along and across the TCP's line, and the hand's."""
-    points, start, tcp0 = _goal_path(cfg, library, hand_at)
+    """Run the offer with the arm still; return the goal's path along and across the TCP's line.
+
+    Also the points themselves and the hand's path.
+    """
+    points, start, tcp0 = _goal_path(cfg, library, hand_at, hold=True)
     out = start + [0.0, 0.0, cfg.hand.tcp_offset] - tcp0
     out = out / np.linalg.norm(out)
     across = np.cross(out, [0.0, 0.0, 1.0])
