@@ -605,14 +605,26 @@ def test_the_second_hand_is_followed_whatever_the_first_does(config, library):
     left = _default_point(c) + [0.04, 0.0, 0.0]
     cues = {'readiness': 1.0, 'extension_left': 1.0, 'extension_right': 1.0}
     lam = in_state('holding')
+    moved = left + [0.0, 0.03, 0.0]
     for left_at, right_at, left_out in ((None, right0 + [0.04, 0.0, 0.0], 1.0),
                                         (left, right0 + [0.04, 0.06, 0.0], 1.0),
-                                        (left, right0 + [0.0, 0.06, 0.05], 0.0)):
+                                        (moved, right0 + [0.0, 0.06, 0.05], 0.0)):
         for _ in range(150):
             c.set_cues({**cues, 'extension_left': left_out})
             c.set_hand_positions(left=left_at, right=right_at)
             c.tick(lam, np.zeros_like(lam))
         assert np.linalg.norm(c._hands['right'].solved_at - right_at) <= config.hand.min_move
+    assert np.linalg.norm(c._hands['left'].solved_at - left) <= config.hand.min_move  # held
+    # the left offer leads (the arm is at it when the hand comes out): the right still follows
+    c = make(config, library)
+    at_offer = in_state('offer_left')
+    for k in range(150):
+        c.set_cues({**cues, 'extension_left': 0.0 if k < 5 else 1.0})
+        c.set_hand_positions(left=left, right=right0 + [0.04, 0.0, 0.0])
+        c.tick(at_offer, np.zeros_like(at_offer))
+    assert c._leads(c._hands['left'])
+    assert np.linalg.norm(c._hands['right'].solved_at - right0 - [0.04, 0.0, 0.0]) <= \
+        config.hand.min_move
 
 
 def test_a_goal_reaches_its_hand_exactly_and_moves_on_its_first_solve(config, library):
@@ -713,6 +725,9 @@ def test_a_goal_waits_for_a_hand_brought_towards_the_tcp(config, library):
     assert np.linalg.norm(points[-1] - hands[-1]) < 0.003
     along, *_ = _along_and_across(_hand_config(config, wait_speed=0.0), library, path)
     assert along.max() > 0.03, along.max()
+    # twice wait_speed is waited for too (0.1 m/s, from 0.1 m out)
+    along, *_ = _along_and_across(waiting, library, _coming_in(0.1, speed=0.1))
+    assert along.max() < 0.008, along.max()
 
 
 def test_a_goal_follows_a_slow_or_far_hand_out_all_the_same(config, library):
