@@ -14,7 +14,9 @@ Each check returns ``(held, detail)``; :func:`check_run` runs those that apply t
   held the arm on its command timeout) started within one period at the velocity limit of the
   joints measured as its first command came (sim_bridge's ``stream_start_step_max``);
 - ``restart``: a restarted controller's first command is the measured joint position (no jump:
-  within one period at the velocity limit, as sim_bridge measured it when the command came),
+  within one period at the velocity limit, as sim_bridge measured it when the command came;
+  one restarted before sim_bridge's command timeout ran out continues the stream instead, and
+  passes if the arm took its commands with no timeout and no rejected discontinuity),
   a restarted psm_node resumed at the state the events imply (holding with the object in the
   gripper, home otherwise);
 - ``bag``: a bag whose recorder was stopped by a signal decodes completely with the ``mcap``
@@ -169,14 +171,33 @@ def _controller_restart(bridge: List[Tuple[float, Dict[str, str]]], t: float) ->
     periods). The recording cannot show it: the recorder discovers a new publisher later than
     the simulator may, and misses the restarted controller's first commands.
     """
-    before = [int(v['stream_starts']) for s, v in bridge if s <= t]
-    base = before[-1] if before else 0
+    before = [v for s, v in bridge if s <= t]
+    base = int(before[-1]['stream_starts']) if before else 0
     after = next((v for s, v in bridge if s > t and int(v['stream_starts']) > base), None)
     if after is None:
+        if before and _continued(before[-1], [v for s, v in bridge if s > t]):
+            return True, ('controller: restarted within the command timeout; its commands '
+                          'continued the stream without a hold or a rejected jump')
         return False, 'controller: the arm received no new command stream after the restart'
     step = float(after['stream_start_step'])
     return step <= MAX_START_STEP, (f'controller: first command {step:.2f} of the velocity '
                                     f'limit from the measured joints')
+
+
+def _continued(last: Dict[str, str], later: List[Dict[str, str]]) -> bool:
+    """Tell whether the arm took new commands after ``last`` without a hold or a jump.
+
+    A controller restarted before sim_bridge's command timeout ran out continues the arm's
+    stream: no timeout hold, so no new stream to measure. Its commands then count only if
+    the arm received more of them, never timed out, and rejected none as a discontinuity.
+    """
+    keys = ('timeouts', 'arm_commands', 'rejected_arm.discontinuity')
+    if not later or any(k not in v for v in [last, *later] for k in keys):
+        return False
+    end = later[-1]
+    return (int(end['arm_commands']) > int(last['arm_commands'])
+            and all(int(v['timeouts']) == int(last['timeouts']) for v in later)
+            and int(end['rejected_arm.discontinuity']) == int(last['rejected_arm.discontinuity']))
 
 
 def check_streams(bridge: List[Tuple[float, Dict[str, str]]]) -> Tuple[bool, str]:

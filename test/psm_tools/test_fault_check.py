@@ -92,6 +92,22 @@ def test_a_restarted_controller_is_judged_by_the_stream_the_arm_received():
     assert not _controller_restart([], 8.2)[0]
 
 
+def _counts(t, commands, timeouts=1, jumps=0):
+    return (t, {'stream_starts': '1', 'stream_start_step': '0.0', 'timeouts': str(timeouts),
+                'arm_commands': str(commands), 'rejected_arm.discontinuity': str(jumps)})
+
+
+def test_a_controller_restarted_within_the_command_timeout_continues_the_stream():
+    """No hold, so no new stream: it passes if the arm took more commands, none a jump."""
+    before = [_counts(7.5, 1800), _counts(8.0, 1900)]
+    held, detail = _controller_restart([*before, _counts(9.0, 2100), _counts(10.0, 2350)], 8.2)
+    assert held and 'without a hold' in detail
+    for after in ([_counts(9.0, 1900)],                      # no command since
+                  [_counts(9.0, 2100, timeouts=2)],          # held, yet no new stream
+                  [_counts(9.0, 2100, jumps=1)]):            # a command rejected as a jump
+        assert not _controller_restart([*before, *after], 8.2)[0], after
+
+
 def test_a_stream_that_starts_away_from_the_arm_fails_the_streams_invariant():
     """The farthest start over every sim_bridge report counts; no report fails too."""
     def values(*steps):
